@@ -1,0 +1,41 @@
+# Two commands for a new user: `make mission` and `make test`. Both bootstrap the venv (from
+# PyPI, pinned in requirements.txt) and the colcon build when they are missing or stale.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+STAMP := $(VENV)/.requirements-installed
+BUILD_STAMP := install/.built
+SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' | sort)
+ENV := source scripts/env.sh &&
+WORLD ?= config/default_world.yaml
+PARAMS ?= config/mission.yaml
+MISSION_ARGS ?=
+
+.PHONY: venv build mission test bench bench-nmpc clean
+
+venv: $(STAMP)
+$(STAMP): requirements.txt
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV)/bin/python -m pip install --quiet -r requirements.txt
+	touch $@
+
+build: $(BUILD_STAMP)
+$(BUILD_STAMP): $(STAMP) $(SOURCES)
+	$(ENV) colcon --log-base log/colcon build --symlink-install --base-paths src \
+	    --event-handlers console_cohesion- summary-
+	touch $@
+
+mission: build
+	$(ENV) python -m debris_mission.launcher --world $(WORLD) --params $(PARAMS) $(MISSION_ARGS)
+
+test: build
+	$(ENV) python -m pytest -q test
+
+bench: bench-nmpc
+
+bench-nmpc: build
+	$(ENV) python bench/nmpc_bench.py
+
+clean:
+	rm -rf build install log

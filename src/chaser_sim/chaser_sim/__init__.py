@@ -1,0 +1,1 @@
+"""Chaser spacecraft simulator node: integrates the shared dynamics exactly, publishes odometry and /clock."""

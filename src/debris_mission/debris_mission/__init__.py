@@ -1,0 +1,1 @@
+"""Bring-up: graph launcher, rosbag2-compatible MCAP recorder, metrics and plots."""

@@ -1,0 +1,25 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>debris_mission</name>
+  <version>0.1.0</version>
+  <description>Bring-up: graph launcher, rosbag2-compatible MCAP recorder, metrics and plots.</description>
+  <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>debris_core</exec_depend>
+  <exec_depend>debris_queue</exec_depend>
+  <exec_depend>apf_planner</exec_depend>
+  <exec_depend>nmpc_controller</exec_depend>
+  <exec_depend>chaser_sim</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
