@@ -1,0 +1,36 @@
+"""Declare a tuning dataclass as ROS parameters, one parameter per field.
+
+``declare_config(node, 'apf', ApfConfig)`` declares ``apf.step_size``, ``apf.max_steps``, ...
+with the dataclass defaults (so the parameter types are the field types: a YAML value of the
+wrong type is rejected by rclpy) and builds the dataclass, whose ``__post_init__`` validates
+the values in one place. Errors name the parameter.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Type, TypeVar
+
+from rclpy.node import Node
+
+T = TypeVar('T')
+
+
+def declare_config(node: Node, prefix: str, cls: Type[T]) -> T:
+    """Declare one parameter per field of dataclass ``cls`` under ``prefix`` and build it."""
+    values = {}
+    for field in dataclasses.fields(cls):
+        if not field.init:
+            continue
+        if field.default is not dataclasses.MISSING:
+            default = field.default
+        elif field.default_factory is not dataclasses.MISSING:
+            default = field.default_factory()
+        else:
+            raise TypeError(f'{cls.__name__}.{field.name} needs a default to be a parameter')
+        if isinstance(default, tuple):
+            default = list(default)
+        values[field.name] = node.declare_parameter(f'{prefix}.{field.name}', default).value
+    try:
+        return cls(**values)
+    except ValueError as exc:
+        raise ValueError(f'parameters {prefix}.*: {exc}') from None

@@ -1,0 +1,199 @@
+"""NMPC node: tracks the current leg under thruster saturation and keep-out constraints.
+
+Inputs: ``/planner/path`` (one leg), ``/chaser/odom``, ``/debris/obstacles`` and, in lockstep
+runs, ``/mission/status`` (the planner's answer to each odometry sample). Outputs:
+``/chaser/accel_cmd`` (one command per control period, stamped with the odometry it answers)
+and ``/nmpc/status`` (solve time, latency odometry-in to command-out, solver status, fallback).
+
+The control step runs when odometry arrives (a guard condition triggered by the subscription,
+so the odometry-to-command latency is the solve time, not a timer phase), at most once per
+``control_period_s`` of odometry time. With ``sync_with_planner`` the step for an odometry
+sample waits until the planner's status for that same sample (and the path it names) has
+arrived, which makes lockstep runs repeatable; ``sync_timeout_s`` (wall) bounds the wait.
+"""
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import AccelStamped
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+from rclpy.node import Node
+from visualization_msgs.msg import MarkerArray
+
+from debris_core.ros import contract, convert
+from debris_core.ros.params import declare_config
+from debris_core.ros.runner import run_node
+from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
+from nmpc_controller.reference import PathReference
+
+STATUS_NAME = 'nmpc'
+TERMINAL_STATES = (contract.STATE_COMPLETE, contract.STATE_FAILED)
+
+
+class NmpcNode(Node):
+    """Runs the NMPC once per control period on the newest odometry."""
+
+    def __init__(self) -> None:
+        super().__init__('nmpc_controller')
+        self.dim = self.declare_parameter('dim', 2).value
+        self.frame_id = self.declare_parameter('frame_id', 'map').value
+        self.v_cruise = self.declare_parameter('v_cruise_mps', 0.4).value
+        self.a_ref = self.declare_parameter('a_ref_mps2', 0.08).value
+        self.sync_with_planner = self.declare_parameter('sync_with_planner', True).value
+        self.sync_timeout = self.declare_parameter('sync_timeout_s', 1.0).value
+        self.odom_reliability = self.declare_parameter('odom_reliability', 'reliable').value
+        self.config = declare_config(self, 'nmpc', NmpcConfig)
+        self._validate()
+        self.solver = NmpcSolver(self.config, self.dim)
+
+        self.odom: tuple[int, np.ndarray, float] | None = None  # stamp ns, state, wall s
+        self.path: tuple[int, np.ndarray] | None = None         # stamp ns, points (m, map)
+        self.status: dict[str, str] | None = None               # latest planner status
+        self.centers = np.zeros((0, self.dim))                  # m, map frame
+        self.radii = np.zeros(0)                                # m
+        self.reference: PathReference | None = None
+        self.reference_stamp = -1
+        self.last_cmd_stamp = None
+        self.u_prev = np.zeros(self.dim)                        # m/s^2
+        self.wait_started: float | None = None
+        self.steps = 0
+        self.fallbacks = 0
+
+        self.cmd_pub = self.create_publisher(AccelStamped, contract.ACCEL_CMD_TOPIC,
+                                             contract.STREAM_QOS)
+        self.status_pub = self.create_publisher(DiagnosticArray, contract.NMPC_STATUS_TOPIC,
+                                                contract.STREAM_QOS)
+        odom_qos = (contract.STREAM_QOS if self.odom_reliability == 'reliable'
+                    else contract.SENSOR_QOS)
+        self.create_subscription(Odometry, contract.ODOM_TOPIC, self._on_odom, odom_qos)
+        self.create_subscription(Path, contract.PATH_TOPIC, self._on_path, contract.LATCHED_QOS)
+        self.create_subscription(MarkerArray, contract.OBSTACLES_TOPIC, self._on_obstacles,
+                                 contract.LATCHED_QOS)
+        self.create_subscription(DiagnosticArray, contract.MISSION_STATUS_TOPIC,
+                                 self._on_mission_status, contract.LATCHED_QOS)
+        self.work_gc = self.create_guard_condition(self._control_step)
+        self.get_logger().info(
+            f'NMPC {self.config.solver}, N = {self.config.horizon}, dt = {self.config.dt} s, '
+            f'|a_i| <= {self.config.a_max} m/s^2, K = {self.config.max_obstacles} obstacles')
+
+    def _validate(self) -> None:
+        if self.dim not in (2, 3):
+            raise ValueError(f'parameter dim: must be 2 or 3, got {self.dim}')
+        for name in ('v_cruise', 'a_ref', 'sync_timeout'):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f'parameter {name}: must be a finite number > 0')
+        if self.odom_reliability not in ('reliable', 'best_effort'):
+            raise ValueError("parameter odom_reliability: must be 'reliable' or 'best_effort'")
+
+    # -- subscriptions: convert and store ------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        wall = time.perf_counter()
+        try:
+            x = convert.state_from_odom(msg, self.dim)
+        except ValueError as exc:
+            self.get_logger().warn(f'rejected odometry: {exc}', throttle_duration_sec=1.0)
+            return
+        self.odom = (convert.time_ns(msg.header.stamp), x, wall)
+        self.wait_started = None
+        self.work_gc.trigger()
+
+    def _on_path(self, msg: Path) -> None:
+        try:
+            points = convert.points_from_path(msg, self.dim)
+        except ValueError as exc:
+            self.get_logger().error(f'rejected path: {exc}')
+            return
+        if len(points) == 0:
+            self.get_logger().error('rejected path: no poses')
+            return
+        self.path = (convert.time_ns(msg.header.stamp), points)
+        self.work_gc.trigger()
+
+    def _on_obstacles(self, msg: MarkerArray) -> None:
+        try:
+            self.centers, self.radii = convert.obstacles_from_markers(msg, self.dim)
+        except ValueError as exc:
+            self.get_logger().error(f'rejected obstacles: {exc}')
+
+    def _on_mission_status(self, msg: DiagnosticArray) -> None:
+        values = convert.diagnostic_values(msg, 'mission')
+        if values is not None:
+            self.status = values
+            self.work_gc.trigger()
+
+    # -- work ------------------------------------------------------------------------------
+    def _control_step(self) -> None:
+        if self.odom is None:
+            return
+        stamp_ns, x, wall_in = self.odom
+        if self.last_cmd_stamp is not None:
+            due_ns = self.last_cmd_stamp + int(0.999 * self.config.dt * 1e9)
+            if stamp_ns < due_ns:
+                return  # already answered this control period (faster odometry than control)
+        if not self._inputs_ready(stamp_ns):
+            return
+        if self.path is None:
+            return  # no leg yet: nothing to track, the simulator waits for the first command
+        if self.path[0] != self.reference_stamp:
+            self.reference = PathReference(self.path[1], self.v_cruise, self.a_ref)
+            self.reference_stamp = self.path[0]
+        ref_pos, ref_vel = self.reference.horizon(x[:self.dim], self.config.horizon,
+                                                  self.config.dt)
+        result = self.solver.solve(x, self.u_prev, ref_pos, ref_vel, self.centers, self.radii)
+        self.u_prev = result.u
+        self.cmd_pub.publish(convert.accel_msg(result.u, convert.time_msg(stamp_ns * 1e-9),
+                                               self.frame_id))
+        latency_ms = (time.perf_counter() - wall_in) * 1e3
+        self.last_cmd_stamp = stamp_ns
+        self.steps += 1
+        if result.fallback:
+            self.fallbacks += 1
+            self.get_logger().warn(f'solver {result.status}: fallback {result.fallback} '
+                                   f'({self.fallbacks} of {self.steps} steps)',
+                                   throttle_duration_sec=1.0)
+        level = DiagnosticStatus.WARN if result.fallback else DiagnosticStatus.OK
+        values = {
+            'solve_ms': result.solve_time_s * 1e3,
+            'latency_ms': latency_ms,
+            'iterations': result.iterations,
+            'solver_status': result.status,
+            'fallback': result.fallback,
+            'max_slack_m': float(result.max_slack_m),
+        }
+        self.status_pub.publish(convert.diagnostic_msg(
+            STATUS_NAME, level, result.fallback or 'ok', values,
+            convert.time_msg(stamp_ns * 1e-9)))
+
+    def _inputs_ready(self, stamp_ns: int) -> bool:
+        """In lockstep, wait for the planner's answer to this odometry sample and its path."""
+        if not self.sync_with_planner:
+            return True
+        st = self.status
+        if st is not None and int(st.get('odom_stamp', -1)) >= stamp_ns:
+            if st.get('state') in TERMINAL_STATES:
+                return True
+            path_stamp = int(st.get('path_stamp', -1))
+            if path_stamp < 0 or (self.path is not None and self.path[0] == path_stamp):
+                return True
+        now = time.monotonic()
+        if self.wait_started is None:
+            self.wait_started = now
+            return False
+        if now - self.wait_started > self.sync_timeout:
+            self.get_logger().warn(f'no planner status for t = {stamp_ns * 1e-9:.3f} s within '
+                                   f'{self.sync_timeout} s: using the latest path',
+                                   throttle_duration_sec=2.0)
+            return True
+        return False
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the NMPC node."""
+    return run_node(NmpcNode, 'nmpc_controller', args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,200 @@
+"""Time-parametrised reference along a planned polyline, for the NMPC horizon.
+
+A :class:`PathReference` turns one planned leg (a polyline of waypoints in the map frame, m)
+into the position and velocity reference the NMPC tracks over its horizon. The chaser is
+projected onto the polyline (arc length ``s``, monotone: progress never goes back, so a path
+that comes close to itself cannot make the reference jump back), then the reference advances
+along the arc with the speed profile
+
+    v(s, t) = min(v_cruise, sqrt(2 a_ref (L - s)), v_0 + a_ref t)
+
+(``L`` the path length, ``v_0`` the current along-track speed): a start ramp from the current
+speed, a cruise phase and a braking phase that ends at rest exactly at the final waypoint. The
+profile is integrated in closed form (piecewise constant acceleration ``+a_ref``, ``0``,
+``-a_ref``), so positions and velocities are consistent to round-off.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from debris_core.dynamics import SUPPORTED_DIMS
+
+DEFAULT_WINDOW_M = 2.0  # m of arc ahead of the last progress searched by the projection
+MIN_SEGMENT_M = 1e-9  # m, consecutive waypoints closer than this are merged
+
+
+class PathReference:
+    """Reference generator along one polyline leg (map frame, SI units).
+
+    ``points`` is an ``(M, dim)`` array of waypoints (``M >= 1``, ``dim`` 2 or 3),
+    ``v_cruise`` the cruise speed in m/s and ``a_ref`` the reference acceleration and
+    deceleration in m/s^2 (keep it below the thruster bound so the NMPC can follow).
+    ``window_m`` bounds how far ahead of the last progress the projection looks (m), so
+    neither a backward nor a long forward jump along a self-approaching path can happen.
+    """
+
+    def __init__(self, points: np.ndarray, v_cruise: float, a_ref: float,
+                 window_m: float = DEFAULT_WINDOW_M) -> None:
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[0] < 1 or pts.shape[1] not in SUPPORTED_DIMS:
+            raise ValueError(
+                f'points must have shape (M >= 1, dim in {SUPPORTED_DIMS}), got {pts.shape}')
+        if not np.all(np.isfinite(pts)):
+            raise ValueError('points must be finite (no NaN or inf)')
+        for name, value in (('v_cruise', v_cruise), ('a_ref', a_ref), ('window_m', window_m)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f'{name} must be a finite positive number, got {value!r}')
+        keep = [0]
+        for i in range(1, pts.shape[0]):
+            if np.linalg.norm(pts[i] - pts[keep[-1]]) > MIN_SEGMENT_M:
+                keep.append(i)
+        if keep[-1] != pts.shape[0] - 1:
+            keep[-1] = pts.shape[0] - 1  # the goal is always the last waypoint given
+        self._points = pts[keep].copy()
+        self._points.setflags(write=False)
+        seg = np.diff(self._points, axis=0)  # (M - 1, dim), m
+        self._seg_len = np.linalg.norm(seg, axis=1)  # m
+        self._seg_dir = seg / self._seg_len[:, None] if seg.shape[0] else seg
+        self._arc = np.concatenate([[0.0], np.cumsum(self._seg_len)])  # m, at each waypoint
+        self.v_cruise = float(v_cruise)
+        self.a_ref = float(a_ref)
+        self.window_m = float(window_m)
+        self._progress = 0.0  # m, monotone arc length of the last projection
+        self._speed_samples: tuple[np.ndarray, np.ndarray] | None = None  # (s, v) last horizon
+
+    @property
+    def dim(self) -> int:
+        """Number of spatial axes."""
+        return int(self._points.shape[1])
+
+    @property
+    def points(self) -> np.ndarray:
+        """The waypoints actually used (consecutive duplicates merged), read-only."""
+        return self._points
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Final waypoint, where the reference comes to rest (m)."""
+        return self._points[-1].copy()
+
+    @property
+    def length(self) -> float:
+        """Total arc length ``L`` of the polyline (m)."""
+        return float(self._arc[-1])
+
+    @property
+    def progress(self) -> float:
+        """Arc length of the last projection (m); never decreases."""
+        return self._progress
+
+    def project(self, position: np.ndarray) -> float:
+        """Project ``position`` onto the path, update the monotone progress, return it (m)."""
+        self._progress = self._project(self._check_position(position))
+        return self._progress
+
+    def remaining_length(self, position: np.ndarray) -> float:
+        """Arc length from the projection of ``position`` to the goal (m); read-only query."""
+        return self.length - self._project(self._check_position(position))
+
+    def horizon(self, position: np.ndarray, n: int, dt: float,
+                velocity: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Reference for the next ``n`` steps of ``dt`` s: ``(ref_pos, ref_vel)``, each (n, dim).
+
+        Sample ``k`` (0-based) is the reference at time ``(k + 1) dt`` from now. The start
+        speed of the ramp is the along-track component of ``velocity`` (m/s) when given, else
+        the speed the previous call's profile had at the current progress (0 at the first
+        call). Updates the monotone progress.
+        """
+        if not (isinstance(n, (int, np.integer)) and n >= 1):
+            raise ValueError(f'n must be an integer >= 1, got {n!r}')
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f'dt must be a finite positive number of seconds, got {dt!r}')
+        s0 = self.project(position)
+        if velocity is not None:
+            vel = np.asarray(velocity, dtype=float)
+            if vel.shape != (self.dim,) or not np.all(np.isfinite(vel)):
+                raise ValueError(f'velocity must be a finite array of shape ({self.dim},), '
+                                 f'got shape {vel.shape}')
+            v0 = max(0.0, float(vel @ self._tangent(s0)))
+        elif self._speed_samples is not None:
+            s_samples, v_samples = self._speed_samples
+            v0 = float(np.interp(s0, s_samples, v_samples))
+        else:
+            v0 = 0.0
+        t = dt * np.arange(1, n + 1)  # s
+        s, v = self._profile(s0, v0, t)
+        self._speed_samples = (np.concatenate([[s0], s]), np.concatenate([[v0], v]))
+        ref_pos = np.array([self._point_at(si) for si in s])
+        ref_vel = np.array([vi * self._tangent(si) for si, vi in zip(s, v)])
+        return ref_pos, ref_vel
+
+    # --- internals -------------------------------------------------------------------------
+
+    def _check_position(self, position: np.ndarray) -> np.ndarray:
+        pos = np.asarray(position, dtype=float)
+        if pos.shape != (self.dim,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f'position must be a finite array of shape ({self.dim},), '
+                             f'got shape {pos.shape}')
+        return pos
+
+    def _project(self, pos: np.ndarray) -> float:
+        """Closest arc length to ``pos`` within ``[progress, progress + window]``."""
+        if self._seg_len.size == 0:
+            return 0.0
+        lo, hi = self._progress, min(self.length, self._progress + self.window_m)
+        start = self._arc[:-1]  # m, arc at each segment start
+        t_lo = np.clip((lo - start) / self._seg_len, 0.0, 1.0)
+        t_hi = np.clip((hi - start) / self._seg_len, 0.0, 1.0)
+        valid = (start <= hi) & (self._arc[1:] >= lo)
+        t = np.einsum('ij,ij->i', pos - self._points[:-1], self._seg_dir) / self._seg_len
+        t = np.clip(t, t_lo, t_hi)
+        foot = self._points[:-1] + (t * self._seg_len)[:, None] * self._seg_dir
+        dist = np.where(valid, np.linalg.norm(pos - foot, axis=1), np.inf)
+        best = int(np.argmin(dist))  # first minimum: the smallest arc on ties
+        return max(self._progress, float(start[best] + t[best] * self._seg_len[best]))
+
+    def _segment(self, s: float) -> int:
+        """Index of the segment holding arc ``s`` (a vertex belongs to the next segment)."""
+        idx = int(np.searchsorted(self._arc, s, side='right')) - 1
+        return min(max(idx, 0), self._seg_len.size - 1)
+
+    def _point_at(self, s: float) -> np.ndarray:
+        if self._seg_len.size == 0 or s >= self.length:
+            return self._points[-1].copy()
+        i = self._segment(s)
+        return self._points[i] + (s - self._arc[i]) * self._seg_dir[i]
+
+    def _tangent(self, s: float) -> np.ndarray:
+        if self._seg_len.size == 0:
+            return np.zeros(self.dim)
+        return self._seg_dir[self._segment(s)]
+
+    def _profile(self, s0: float, v0: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Arc length and speed at times ``t`` of the ramp-cruise-brake profile from ``s0``."""
+        a = self.a_ref
+        dist = max(self.length - s0, 0.0)  # m to go
+        v0 = min(v0, self.v_cruise, math.sqrt(2.0 * a * dist))
+        v_peak = min(self.v_cruise, math.sqrt(a * dist + 0.5 * v0 * v0))
+        d_acc = (v_peak * v_peak - v0 * v0) / (2.0 * a)  # m
+        d_dec = v_peak * v_peak / (2.0 * a)  # m
+        t1 = (v_peak - v0) / a  # s, end of the ramp
+        t2 = t1 + (max(dist - d_acc - d_dec, 0.0) / v_peak if v_peak > 0.0 else 0.0)
+        t3 = t2 + v_peak / a  # s, at rest on the goal
+        s = np.empty_like(t)
+        v = np.empty_like(t)
+        ramp = t < t1
+        cruise = (t >= t1) & (t < t2)
+        brake = (t >= t2) & (t < t3)
+        done = t >= t3
+        s[ramp] = s0 + v0 * t[ramp] + 0.5 * a * t[ramp] ** 2
+        v[ramp] = v0 + a * t[ramp]
+        s[cruise] = s0 + d_acc + v_peak * (t[cruise] - t1)
+        v[cruise] = v_peak
+        tau = t[brake] - t2
+        s[brake] = s0 + dist - d_dec + v_peak * tau - 0.5 * a * tau ** 2
+        v[brake] = v_peak - a * tau
+        s[done] = self.length
+        v[done] = 0.0
+        return np.minimum(s, self.length), np.maximum(v, 0.0)
