@@ -29,8 +29,8 @@ STATUS_NAME = 'mission'
 class PlannerNode(Node):
     """Plans each leg of the tour with the artificial potential field."""
 
-    def __init__(self) -> None:
-        super().__init__('apf_planner')
+    def __init__(self, **kwargs) -> None:
+        super().__init__('apf_planner', **kwargs)
         self.dim = self.declare_parameter('dim', 2).value
         self.capture_radius = self.declare_parameter('capture_radius_m', 0.1).value
         self.capture_speed = self.declare_parameter('capture_speed_mps', 0.05).value

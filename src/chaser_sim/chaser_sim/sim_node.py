@@ -35,8 +35,8 @@ POLL_PERIOD_S = 0.005  # s, wall: how often the lockstep watchdog looks at the t
 class SimNode(Node):
     """Integrates the shared dynamics exactly and publishes odometry and /clock."""
 
-    def __init__(self) -> None:
-        super().__init__('chaser_sim')
+    def __init__(self, **kwargs) -> None:
+        super().__init__('chaser_sim', **kwargs)
         self.dim = self.declare_parameter('dim', 2).value
         self.model_name = self.declare_parameter('model', 'double_integrator').value
         self.dt = self.declare_parameter('dt', 0.1).value

@@ -21,8 +21,8 @@ from visualization_msgs.msg import MarkerArray
 class QueueNode(Node):
     """Orders the targets of a world file (paper Algorithm 1) and latches the world."""
 
-    def __init__(self) -> None:
-        super().__init__('debris_queue')
+    def __init__(self, **kwargs) -> None:
+        super().__init__('debris_queue', **kwargs)
         self.world_file = self.declare_parameter('world_file', '').value
         self.ordering = self.declare_parameter('ordering', 'polygon').value
         self.dim = self.declare_parameter('dim', 2).value

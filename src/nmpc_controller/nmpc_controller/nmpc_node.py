@@ -35,8 +35,8 @@ TERMINAL_STATES = (contract.STATE_COMPLETE, contract.STATE_FAILED)
 class NmpcNode(Node):
     """Runs the NMPC once per control period on the newest odometry."""
 
-    def __init__(self) -> None:
-        super().__init__('nmpc_controller')
+    def __init__(self, **kwargs) -> None:
+        super().__init__('nmpc_controller', **kwargs)
         self.dim = self.declare_parameter('dim', 2).value
         self.frame_id = self.declare_parameter('frame_id', 'map').value
         self.v_cruise = self.declare_parameter('v_cruise_mps', 0.4).value
@@ -141,7 +141,7 @@ class NmpcNode(Node):
             self.reference = PathReference(self.path[1], self.v_cruise, self.a_ref)
             self.reference_stamp = self.path[0]
         ref_pos, ref_vel = self.reference.horizon(x[:self.dim], self.config.horizon,
-                                                  self.config.dt)
+                                                  self.config.dt, velocity=x[self.dim:])
         result = self.solver.solve(x, self.u_prev, ref_pos, ref_vel, self.centers, self.radii)
         self.u_prev = result.u
         self.cmd_pub.publish(convert.accel_msg(result.u, convert.time_msg(stamp_ns * 1e-9),

@@ -1,7 +1,7 @@
 """Declare a tuning dataclass as ROS parameters, one parameter per field.
 
 ``declare_config(node, 'apf', ApfConfig)`` declares ``apf.step_size``, ``apf.max_steps``, ...
-with the dataclass defaults (so the parameter types are the field types: a YAML value of the
+with the dataclass defaults (fields whose default is None or a dict are not exposed; so the parameter types are the field types: a YAML value of the
 wrong type is rejected by rclpy) and builds the dataclass, whose ``__post_init__`` validates
 the values in one place. Errors name the parameter.
 """
@@ -27,6 +27,8 @@ def declare_config(node: Node, prefix: str, cls: Type[T]) -> T:
             default = field.default_factory()
         else:
             raise TypeError(f'{cls.__name__}.{field.name} needs a default to be a parameter')
+        if default is None or isinstance(default, dict):
+            continue  # no ROS parameter type for None or a mapping: not exposed, default kept
         if isinstance(default, tuple):
             default = list(default)
         values[field.name] = node.declare_parameter(f'{prefix}.{field.name}', default).value

@@ -6,7 +6,6 @@ never as a traceback; the process exits 0 after a normal shutdown (SIGINT, SIGTE
 """
 from __future__ import annotations
 
-import signal
 import sys
 from typing import Callable
 
@@ -21,15 +20,11 @@ USER_ERRORS = (ValueError, ParameterException, InvalidParameterTypeException,
                InvalidParameterValueException)
 
 
-def _sigterm_as_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     """Initialise rclpy, build the node with ``factory`` and spin it until shutdown."""
+    # rclpy's default signal handlers turn SIGINT and SIGTERM into a context shutdown, which
+    # ends spin() with ExternalShutdownException (KeyboardInterrupt for SIGINT).
     rclpy.init(args=args)
-    # SIGTERM (what a launcher or systemd sends) shuts down as cleanly as SIGINT does.
-    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     node = None
     try:
         try:

@@ -1,0 +1,60 @@
+# Parameters of the default mission (node_name: ros__parameters: form, as `ros2 run ...
+# --ros-args --params-file config/mission.yaml` reads it). The launcher adds what it derives
+# from the world file (dim, world_file, the simulator's initial state, use_sim_time).
+chaser_sim:
+  ros__parameters:
+    mode: lockstep            # lockstep | realtime
+    model: double_integrator
+    dt: 0.1                   # s, integration step (= NMPC control period)
+    a_max: 0.2                # m/s^2 per axis, thruster saturation of the plant
+    lockstep_timeout_s: 5.0   # s wall: step anyway if no command answered the odometry
+    command_timeout_s: 0.5    # s sim: older commands are not applied (thrusters off)
+    max_sim_time_s: 900.0     # s sim: the simulator stops here (0 = no limit)
+    frame_id: map
+    child_frame_id: chaser
+
+debris_queue:
+  ros__parameters:
+    ordering: polygon         # paper Algorithm 1
+
+apf_planner:
+  ros__parameters:
+    capture_radius_m: 0.1     # m, a target is visited inside this radius ...
+    capture_speed_mps: 0.05   # m/s, ... at a speed below this
+    odom_reliability: reliable
+    apf:
+      step_size: 0.01           # paper
+      max_steps: 400            # paper (plan_paper); plan_leg uses leg_max_steps
+      leg_max_steps: 2000
+      influence_distance: 1.0   # m, paper
+      repulsion_gain: 1.0       # alpha
+      goal_tolerance: 0.02      # m
+      max_step_length: 0.1      # m
+      safety_margin: 0.1        # m clearance from every sphere surface
+      goal_scaled_repulsion: true
+      escape: graph             # none (paper) | graph (visibility-graph subgoals)
+
+nmpc_controller:
+  ros__parameters:
+    frame_id: map
+    v_cruise_mps: 0.4         # m/s, reference cruise speed along the leg
+    a_ref_mps2: 0.08          # m/s^2, reference acceleration/braking (below a_max)
+    sync_with_planner: true   # lockstep: wait for the planner's answer to each odometry
+    sync_timeout_s: 5.0       # s wall
+    odom_reliability: reliable
+    nmpc:
+      horizon: 20             # paper
+      dt: 0.1                 # s, paper
+      a_max: 0.2              # m/s^2 per axis
+      w_track: 1.0            # paper eq. 8
+      w_velocity: 1.0
+      w_terminal: 5.0
+      ctrl_effort_weight: 1.0   # lambda_1
+      smoothness_weight: 10.0   # lambda_2
+      keepout_margin: 0.1       # m
+      max_obstacles: 8
+      solver: sqp_qpoases
+
+recorder:
+  ros__parameters:
+    compression: zstd

@@ -1,0 +1,838 @@
+"""Artificial potential field (APF) planning of one leg around spherical debris.
+
+The paper's planner (section III.B, eq. 1-6)
+--------------------------------------------
+* Attraction (eq. 1-2, ``p = 2``): ``U_att(x) = ||x - x_goal||^2``,
+  ``grad U_att = 2 (x - x_goal)``.
+* Repulsion of sphere ``i`` (eq. 3-4), with ``d_i(x) = ||x - c_i|| - r_i`` the distance to the
+  sphere *surface* and ``d_0`` the distance of influence::
+
+      U_rep,i = 1/2 (1/d_i - 1/d_0)^2          if 0 < d_i < d_0   (case A)
+              = 0                              if d_i >= d_0      (case B)
+              undefined (+inf here)            if d_i <= 0        (case C, inside)
+      grad U_rep,i = -(1/d_i - 1/d_0) / d_i^2 * grad d_i,   grad d_i = (x - c_i) / ||x - c_i||
+
+  Eq. 3 as typeset squares the wrong term (``1/d_0^2`` inside a bracket that is not squared);
+  eq. 4 is the exact derivative of the standard ``1/2 (1/d_i - 1/d_0)^2`` written above, so
+  that standard form is implemented (and eq. 4's ``1/d_0^2`` typo read as ``1/d_0``).
+* Total (eq. 5-6): ``U = U_att + alpha sum_i U_rep,i``; descent
+  ``x_{k+1} = x_k - eps grad U(x_k)`` with the paper's ``eps = 0.01``, 400 steps and
+  ``d_0 = 1 m``.  :func:`plan_paper` runs exactly this (optionally clipping one step's length).
+
+The project's complete planner (:func:`plan_leg`)
+------------------------------------------------
+1. Every sphere is inflated by ``safety_margin`` (the potentials see radius ``r_i + margin``),
+   and every descent step is shortened to at most half the distance to the nearest inflated
+   surface (and to ``max_step_length``): the open ball of that radius around ``x_k`` is free,
+   so no step can jump into or through an inflated sphere, however large the gradient.
+2. Goal-scaled repulsion (S. S. Ge and Y. J. Cui, "New potential functions for mobile robot
+   path planning", IEEE T-RA 16(5), 2000): ``U_rep,i`` is multiplied by a factor that
+   vanishes at the goal. Ge & Cui use ``rho^n`` (``rho = ||x - x_goal||``); far from the goal
+   that multiplies the repulsion by up to ~100 in a 10 m field and creates new local minima
+   between neighbouring spheres, so by default the factor is saturated,
+   ``rho^n / (rho^n + L^n)`` (``n = goal_scaling_exponent = 2``, ``L = goal_scaling_length =
+   1 m``): Ge & Cui's ``(rho/L)^n`` near the goal, the paper's field far from it
+   (``goal_scaling_length=None`` selects the plain ``rho^n``). Either way the total potential
+   is >= 0 and zero only at the goal, so a goal inside an obstacle's influence distance (where
+   the paper's field has its minimum displaced away from the goal) is the global minimum.
+3. The descent runs up to ``leg_max_steps`` steps (the paper's 400 cut long legs that are
+   still converging geometrically, 2 % of the remaining distance per step) and stops early
+   when it stalls (net motion below ``stall_distance`` over ``stall_window`` steps): a true
+   local minimum, such as a sphere head-on on the straight line, where the field is
+   symmetric and the descent converges to a saddle, or an oscillation.
+4. Escape (``escape='graph'``): a visibility graph is built with networkx. Its nodes are the
+   start, the goal and points just outside every inflated sphere (a circumscribing 32-gon in
+   2D, a 64-point Fibonacci shell scaled so that chords to the nearest neighbours clear the
+   sphere in 3D); nodes inside another inflated sphere are dropped; an edge joins two nodes
+   whose straight segment clears every inflated sphere (exact segment-vs-sphere test) and
+   weighs its length. ``networkx.astar_path`` (Euclidean heuristic) gives the subgoals. The APF
+   then runs from subgoal to subgoal; a sub-leg hands over to the following subgoal as soon as
+   the straight segment to it is clear (string pulling, so the path does not visit every
+   ring point), and a sub-leg that fails is replaced by its straight segment, which is clear
+   by construction. No route in the graph means the goal is unreachable (e.g. enclosed by
+   overlapping spheres): the result says so and carries no path. The graph is
+   resolution-complete: a passage narrower than the ring offset (< 1 % of the inflated radius
+   in 2D, about 11 % in 3D) is not found.
+5. The whole path is verified with :func:`path_is_clear` (every segment against every inflated
+   sphere) before ``reached=True`` is returned, and thinned: points closer than
+   ``thin_distance`` to the previously kept one are dropped (the geometric convergence near
+   the goal produces many sub-millimetre steps); the path ends exactly at the goal.
+
+All positions are metres in one fixed frame (``map``), in 2D or 3D.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import networkx as nx
+import numpy as np
+
+from debris_core.dynamics import SUPPORTED_DIMS
+
+ESCAPE_MODES = ('none', 'graph')
+SAFE_STEP_FRACTION = 0.5  # a plan_leg step is at most this fraction of the free-ball radius
+RING_POINTS_2D = 32  # graph nodes per circle in 2D (circumscribing polygon)
+SHELL_POINTS_3D = 64  # graph nodes per sphere in 3D (Fibonacci shell)
+RING_GAP_M = 1e-3  # m, graph nodes lie this far outside the circumscribing ring/shell
+PAIR_CHUNK = 4096  # node pairs per vectorized visibility check (bounds the memory)
+OSCILLATION_RATIO = 5.0  # stall window path length / stall_distance above this: oscillation
+BALANCE_RATIO = 0.1  # |grad U| below this fraction of |grad U_att|: stationary point
+
+
+@dataclass(frozen=True)
+class ApfConfig:
+    """Tuning of the APF planners (paper defaults where the paper gives them)."""
+
+    step_size: float = 0.01
+    """eps of the descent ``x_{k+1} = x_k - eps grad U`` (paper: 0.01); steps are eps |grad U|."""
+    max_steps: int = 400
+    """Steps of plan_paper's descent before giving up (paper: 400)."""
+    leg_max_steps: int = 2000
+    """Steps per plan_leg (sub-)leg; the stall test ends true local minima much earlier."""
+    influence_distance: float = 1.0
+    """m, distance of influence d_0 from a sphere surface (paper: 1)."""
+    repulsion_gain: float = 1.0
+    """alpha of eq. 5-6, repulsion against attraction (paper: unstated; 1 keeps ~0.5 m off)."""
+    goal_tolerance: float = 0.02
+    """m, the goal counts as reached when ``||x - goal||`` is below this."""
+    max_step_length: float = 0.1
+    """m, clip of one descent step (plan_leg always; plan_paper only if paper_clip_step)."""
+    safety_margin: float = 0.1
+    """m, plan_leg keeps at least this clearance from every sphere surface."""
+    goal_scaled_repulsion: bool = True
+    """plan_leg: scale the repulsion down near the goal (Ge & Cui) so the goal is the minimum."""
+    goal_scaling_exponent: float = 2.0
+    """n of the goal scaling; > 1 keeps the potential differentiable at the goal."""
+    goal_scaling_length: float | None = 1.0
+    """m, L of the saturated scaling rho^n / (rho^n + L^n); None: Ge & Cui's plain rho^n."""
+    escape: str = 'graph'
+    """plan_leg fallback for true local minima: 'none' (paper) or 'graph' (visibility graph)."""
+    stall_window: int = 50
+    """Steps over which plan_leg measures the net motion to detect a stall."""
+    stall_distance: float = 0.005
+    """m, net motion over stall_window below this is a stall (local minimum or oscillation)."""
+    thin_distance: float = 1e-3
+    """m, plan_leg drops path points closer than this to the previously kept point."""
+    paper_clip_step: bool = False
+    """plan_paper clips each step to max_step_length (the paper does not)."""
+
+    def __post_init__(self) -> None:
+        """Check every field; raise ValueError naming the field and the rule."""
+        for name in ('step_size', 'influence_distance', 'goal_tolerance', 'max_step_length',
+                     'stall_distance'):
+            value = getattr(self, name)
+            if not _is_real(value) or not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f'ApfConfig.{name} must be a finite number > 0, got {value!r}')
+        for name in ('repulsion_gain', 'safety_margin', 'thin_distance'):
+            value = getattr(self, name)
+            if not _is_real(value) or not math.isfinite(value) or value < 0.0:
+                raise ValueError(f'ApfConfig.{name} must be a finite number >= 0, got {value!r}')
+        for name in ('max_steps', 'leg_max_steps', 'stall_window'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f'ApfConfig.{name} must be an integer >= 1, got {value!r}')
+        for name in ('goal_scaled_repulsion', 'paper_clip_step'):
+            value = getattr(self, name)
+            if not isinstance(value, (bool, np.bool_)):
+                raise ValueError(f'ApfConfig.{name} must be a bool, got {value!r}')
+        value = self.goal_scaling_exponent
+        if not _is_real(value) or not math.isfinite(value) or value <= 1.0:
+            raise ValueError(f'ApfConfig.goal_scaling_exponent must be a finite number > 1, '
+                             f'got {value!r}')
+        value = self.goal_scaling_length
+        if value is not None and (not _is_real(value) or not math.isfinite(value)
+                                  or value <= 0.0):
+            raise ValueError(f'ApfConfig.goal_scaling_length must be None or a finite number '
+                             f'> 0 m, got {value!r}')
+        if self.escape not in ESCAPE_MODES:
+            raise ValueError(f'ApfConfig.escape must be one of {ESCAPE_MODES}, '
+                             f'got {self.escape!r}')
+        if self.thin_distance >= self.goal_tolerance:
+            raise ValueError(f'ApfConfig.thin_distance must be < goal_tolerance '
+                             f'({self.goal_tolerance!r}), got {self.thin_distance!r}')
+
+
+@dataclass(frozen=True)
+class ApfResult:
+    """Outcome of planning one leg."""
+
+    path: np.ndarray
+    """Waypoints, shape (K, dim), m: starts at the start, ends exactly at the goal if reached."""
+    reached: bool
+    """True if the path reaches the goal (plan_leg: and is verified collision-free)."""
+    reason: str
+    """'' on success, else a one-line reason (local minimum at ..., start inside ..., ...)."""
+    iterations: int
+    """Descent steps taken in total (all attempts and sub-legs)."""
+    used_escape: bool
+    """True if plan_leg's path comes from the graph escape rather than the plain descent."""
+    min_clearance_m: float = math.inf
+    """m, smallest distance of the path to a (non-inflated) sphere surface; < 0: collision."""
+    direct_failure: str = ''
+    """plan_leg: why the plain descent failed before the escape took over ('' if it did not)."""
+
+
+# ---------------------------------------------------------------- potentials (eq. 1-6)
+
+def attractive_potential(x: np.ndarray, goal: np.ndarray) -> np.ndarray | float:
+    """Eq. 1: ``||x - goal||^2``; ``x`` is one point ``(dim,)`` or a batch ``(N, dim)``."""
+    x, goal = _check_x_goal(x, goal)
+    return _scalar_or_array(np.sum((x - goal) ** 2, axis=-1))
+
+
+def attractive_gradient(x: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Eq. 2 with ``p = 2``: ``2 (x - goal)``, same shape as ``x``."""
+    x, goal = _check_x_goal(x, goal)
+    return 2.0 * (x - goal)
+
+
+def repulsive_potential(x: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                        influence: float, goal: np.ndarray | None = None,
+                        goal_exponent: float = 2.0,
+                        goal_length: float | None = None) -> np.ndarray | float:
+    """Eq. 3 summed over the spheres: ``sum_i 1/2 (1/d_i - 1/d_0)^2`` inside the influence.
+
+    ``d_i`` is the distance to the surface of sphere ``i``. With ``goal`` given, the sum is
+    scaled by ``rho^n`` (Ge & Cui; ``rho = ||x - goal||``, ``n = goal_exponent``) or, with
+    ``goal_length = L`` given, by the saturated ``rho^n / (rho^n + L^n)``. Points inside or on
+    a sphere (eq. 3 case C, undefined) give ``+inf``. ``x``: ``(dim,)`` or ``(N, dim)``.
+    """
+    x, centers, radii, goal = _check_field_args(x, centers, radii, influence, goal,
+                                                goal_exponent, goal_length)
+    u, _ = _repulsion(x, centers, radii, influence, goal, goal_exponent, goal_length,
+                      need_grad=False)
+    return _scalar_or_array(u)
+
+
+def repulsive_gradient(x: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                       influence: float, goal: np.ndarray | None = None,
+                       goal_exponent: float = 2.0,
+                       goal_length: float | None = None) -> np.ndarray:
+    """Eq. 4 summed over the spheres (gradient of :func:`repulsive_potential`).
+
+    Raises ValueError for a point inside or on a sphere, where eq. 4 is undefined (case C).
+    """
+    x, centers, radii, goal = _check_field_args(x, centers, radii, influence, goal,
+                                                goal_exponent, goal_length)
+    _raise_if_inside(x, centers, radii)
+    _, grad = _repulsion(x, centers, radii, influence, goal, goal_exponent, goal_length,
+                         need_grad=True)
+    return grad
+
+
+def total_potential(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                    cfg: ApfConfig | None = None) -> np.ndarray | float:
+    """Eq. 5: ``U_att + alpha sum_i U_rep,i`` (goal-scaled if ``cfg.goal_scaled_repulsion``).
+
+    The radii are used as given: plan_leg passes them inflated by ``cfg.safety_margin``.
+    """
+    cfg = _check_cfg(cfg)
+    x, centers, radii, goal = _check_field_args(x, centers, radii, cfg.influence_distance,
+                                                goal, cfg.goal_scaling_exponent)
+    u_rep, _ = _repulsion(x, centers, radii, cfg.influence_distance,
+                          goal if cfg.goal_scaled_repulsion else None,
+                          cfg.goal_scaling_exponent, cfg.goal_scaling_length,
+                          need_grad=False)
+    return _scalar_or_array(np.sum((x - goal) ** 2, axis=-1) + cfg.repulsion_gain * u_rep)
+
+
+def total_gradient(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                   cfg: ApfConfig | None = None) -> np.ndarray:
+    """Eq. 6: gradient of :func:`total_potential`; ValueError inside or on a sphere."""
+    cfg = _check_cfg(cfg)
+    x, centers, radii, goal = _check_field_args(x, centers, radii, cfg.influence_distance,
+                                                goal, cfg.goal_scaling_exponent)
+    _raise_if_inside(x, centers, radii)
+    return _total_grad(x, goal, centers, radii, cfg, cfg.goal_scaled_repulsion)
+
+
+# ---------------------------------------------------------------- planners
+
+def plan_paper(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+               cfg: ApfConfig | None = None) -> ApfResult:
+    """Run the paper's planner exactly: eq. 1-6 descent, no goal scaling, no escape.
+
+    Each step is ``-eps grad U`` (clipped to ``max_step_length`` only if
+    ``cfg.paper_clip_step``) on the non-inflated spheres, for at most ``max_steps`` steps.
+    The descent stops at the goal or at the first step whose segment enters a sphere (where
+    the potential is undefined). On failure ``path`` holds the descent up to where it stopped
+    (for plots and benchmarks; it must not be flown). The path is not thinned (one point per
+    step, as the paper counts waypoints). Raises ValueError on bad input or a goal inside a
+    sphere; a start inside a sphere is a reported failure.
+    """
+    cfg = _check_cfg(cfg)
+    start, goal, centers, radii = _check_problem(start, goal, centers, radii)
+    _raise_if_goal_inside(goal, centers, radii, 0.0)
+    blocked = _start_blocked(start, centers, radii, 0.0)
+    if blocked:
+        return ApfResult(start[None, :].copy(), False, blocked, 0, False,
+                         _clearance(start[None, :], centers, radii))
+    clip = cfg.max_step_length if cfg.paper_clip_step else math.inf
+    points, status, iters = _descend(start, goal, centers, radii, cfg, scaled=False,
+                                     safe=False, clip=clip, max_steps=cfg.max_steps,
+                                     stall_exit=False)
+    reached = status == 'reached'
+    if reached and np.linalg.norm(points[-1] - goal) > 0.0:
+        points.append(goal.copy())
+    path = np.array(points)
+    reason = '' if reached else _describe_failure(path, goal, status, cfg, centers, radii,
+                                                  scaled=False, max_steps=cfg.max_steps)
+    return ApfResult(path, reached, reason, iters, False, _clearance(path, centers, radii))
+
+
+def plan_leg(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+             cfg: ApfConfig | None = None) -> ApfResult:
+    """Plan one collision-free leg (the project's complete planner, see the module docstring).
+
+    Returns ``reached=True`` only with a path that keeps ``cfg.safety_margin`` from every
+    sphere surface (checked with :func:`path_is_clear`) and ends exactly at the goal. A start
+    inside an inflated sphere, a local minimum with ``escape='none'`` or an unreachable goal
+    give ``reached=False``, a one-line ``reason`` and a path holding only the start. Raises
+    ValueError on bad input (shapes, NaN, non-positive radii) or a goal inside an inflated
+    sphere.
+    """
+    cfg = _check_cfg(cfg)
+    start, goal, centers, radii = _check_problem(start, goal, centers, radii)
+    margin = cfg.safety_margin
+    _raise_if_goal_inside(goal, centers, radii, margin)
+    only_start = start[None, :].copy()
+    blocked = _start_blocked(start, centers, radii, margin)
+    if blocked:
+        return ApfResult(only_start, False, blocked, 0, False,
+                         _clearance(only_start, centers, radii))
+    inflated = radii + margin
+
+    points, status, iters = _descend(start, goal, centers, inflated, cfg,
+                                     scaled=cfg.goal_scaled_repulsion, safe=True,
+                                     clip=cfg.max_step_length, max_steps=cfg.leg_max_steps,
+                                     stall_exit=True)
+    if status == 'reached':
+        if np.linalg.norm(points[-1] - goal) > 0.0:
+            points.append(goal.copy())
+        path = _verified(np.array(points), centers, radii, cfg)
+        if path is not None:
+            return ApfResult(path, True, '', iters, False, _clearance(path, centers, radii))
+        direct_failure = 'descent path failed the clearance check'
+    else:
+        direct_failure = _describe_failure(np.array(points), goal, status, cfg, centers,
+                                           inflated, scaled=cfg.goal_scaled_repulsion,
+                                           max_steps=cfg.leg_max_steps)
+    if cfg.escape == 'none':
+        return ApfResult(only_start, False, direct_failure, iters, False,
+                         _clearance(only_start, centers, radii), direct_failure)
+
+    route, n_nodes = _graph_route(start, goal, centers, inflated)
+    if route is None:
+        reason = (f'goal unreachable: no collision-free route from {_fmt(start)} to '
+                  f'{_fmt(goal)} around the obstacles inflated by {margin:g} m '
+                  f'(visibility graph of {n_nodes} nodes; plain descent: {direct_failure})')
+        return ApfResult(only_start, False, reason, iters, False,
+                         _clearance(only_start, centers, radii), direct_failure)
+    points, sub_iters = _follow_route(route, centers, inflated, cfg)
+    iters += sub_iters
+    path = _verified(np.array(points), centers, radii, cfg)
+    if path is None:  # APF sub-legs failed the final check: fly the graph route itself
+        straight = [route[0]]
+        for a, b in zip(route[:-1], route[1:]):
+            straight.extend(_straight(a, b, cfg.max_step_length))
+        path = _verified(np.array(straight), centers, radii, cfg)
+    if path is None:
+        reason = 'internal error: the escape route failed the clearance check'
+        return ApfResult(only_start, False, reason, iters, True,
+                         _clearance(only_start, centers, radii), direct_failure)
+    return ApfResult(path, True, '', iters, True, _clearance(path, centers, radii),
+                     direct_failure)
+
+
+def plan_legs(points: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+              cfg: ApfConfig | None = None, paper: bool = False) -> list[ApfResult]:
+    """Plan every leg between consecutive rows of ``points`` (shape (M >= 2, dim)).
+
+    Each leg starts at its waypoint (as the paper chains them: the goal of one leg is the
+    start of the next). ``paper=True`` uses :func:`plan_paper`, else :func:`plan_leg`.
+    """
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[0] < 2:
+        raise ValueError(f'points must have shape (M >= 2, dim), got {pts.shape}')
+    planner = plan_paper if paper else plan_leg
+    return [planner(a, b, centers, radii, cfg) for a, b in zip(pts[:-1], pts[1:])]
+
+
+# ---------------------------------------------------------------- path checks
+
+def path_clearance(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
+    """Smallest distance (m) from any path segment to any sphere surface; < 0: collision.
+
+    Exact segment-vs-sphere distance over every segment (a one-point path is the point);
+    ``+inf`` without obstacles.
+    """
+    path, centers, radii = _check_path_args(path, centers, radii)
+    return _clearance(path, centers, radii)
+
+
+def path_is_clear(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                  margin: float = 0.0) -> bool:
+    """True if every segment of ``path`` keeps at least ``margin`` m from every sphere surface."""
+    if not _is_real(margin) or not math.isfinite(margin) or margin < 0.0:
+        raise ValueError(f'margin must be a finite number >= 0 m, got {margin!r}')
+    path, centers, radii = _check_path_args(path, centers, radii)
+    return bool(_clearance(path, centers, radii) >= margin)
+
+
+def thin_path(path: np.ndarray, min_distance: float) -> np.ndarray:
+    """Drop points closer than ``min_distance`` to the previously kept one; keep both ends."""
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[0] < 1 or path.shape[1] not in SUPPORTED_DIMS:
+        raise ValueError(f'path must have shape (K >= 1, dim in {SUPPORTED_DIMS}), '
+                         f'got {path.shape}')
+    if not np.all(np.isfinite(path)):
+        raise ValueError('path contains NaN or inf')
+    if not _is_real(min_distance) or not math.isfinite(min_distance) or min_distance < 0.0:
+        raise ValueError(f'min_distance must be a finite number >= 0 m, got {min_distance!r}')
+    return _thin(path, min_distance)
+
+
+# ---------------------------------------------------------------- internals: field
+
+def _repulsion(x: np.ndarray, centers: np.ndarray, radii: np.ndarray, influence: float,
+               goal: np.ndarray | None, exponent: float, length: float | None,
+               need_grad: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """Summed repulsive potential (shape x.shape[:-1]) and, optionally, its gradient."""
+    if centers.shape[0] == 0:
+        return np.zeros(x.shape[:-1]), (np.zeros_like(x) if need_grad else None)
+    delta = x[..., None, :] - centers  # (..., n, dim)
+    dist_c = np.linalg.norm(delta, axis=-1)  # m, to the centres
+    d = dist_c - radii  # m, to the surfaces
+    inside = d <= 0.0
+    active = (d < influence) & ~inside
+    d_safe = np.where(active, d, 1.0)
+    bracket = np.where(active, 1.0 / d_safe - 1.0 / influence, 0.0)
+    u = 0.5 * np.sum(bracket ** 2, axis=-1)
+    grad = None
+    if need_grad:
+        coef = -bracket / d_safe ** 2  # dU/dd_i
+        unit = delta / np.where(dist_c > 0.0, dist_c, 1.0)[..., None]
+        grad = np.sum(coef[..., None] * unit, axis=-2)
+    if goal is not None:
+        diff = x - goal
+        rho = np.linalg.norm(diff, axis=-1)  # m, to the goal
+        rho_n = rho ** exponent
+        if length is None:  # Ge & Cui: rho^n
+            scale = rho_n
+            dfactor = np.ones_like(rho)
+        else:  # saturated: rho^n / (rho^n + L^n)
+            length_n = length ** exponent
+            scale = rho_n / (rho_n + length_n)
+            dfactor = length_n / (rho_n + length_n) ** 2
+        if need_grad:
+            # d rho^n / dx = n rho^(n-2) (x - goal); n > 1 so the limit at rho = 0 is 0
+            rho_pow = np.where(rho > 0.0, rho, 1.0) ** (exponent - 2.0)
+            dscale = np.where(rho > 0.0, exponent * rho_pow * dfactor, 0.0)[..., None] * diff
+            grad = scale[..., None] * grad + u[..., None] * dscale
+        u = scale * u
+    u = np.where(np.any(inside, axis=-1), np.inf, u)
+    return u, grad
+
+
+def _total_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                cfg: ApfConfig, scaled: bool) -> np.ndarray:
+    _, g_rep = _repulsion(x, centers, radii, cfg.influence_distance,
+                          goal if scaled else None, cfg.goal_scaling_exponent,
+                          cfg.goal_scaling_length, need_grad=True)
+    return 2.0 * (x - goal) + cfg.repulsion_gain * g_rep
+
+
+# ---------------------------------------------------------------- internals: descent
+
+def _descend(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+             cfg: ApfConfig, *, scaled: bool, safe: bool, clip: float, max_steps: int,
+             stall_exit: bool,
+             switch_to: np.ndarray | None = None) -> tuple[list[np.ndarray], str, int]:
+    """Gradient descent from ``start``; returns (points, status, steps).
+
+    status: 'reached' (within goal_tolerance, goal not appended), 'switched' (the straight
+    segment to ``switch_to`` is clear), 'stalled', 'limit' (max_steps), 'collided' (a step
+    segment touched a sphere; only possible with ``safe=False``) or 'diverged' (non-finite).
+    """
+    x = start.copy()
+    points = [x.copy()]
+    window = cfg.stall_window
+    for k in range(max_steps + 1):
+        if np.linalg.norm(x - goal) < cfg.goal_tolerance:
+            return points, 'reached', k
+        if switch_to is not None and _segment_clear(x, switch_to, centers, radii):
+            return points, 'switched', k
+        if k == max_steps:
+            break
+        step = -cfg.step_size * _total_grad(x, goal, centers, radii, cfg, scaled)
+        length = float(np.linalg.norm(step))
+        limit = clip
+        if safe and centers.shape[0]:
+            gap = float(np.min(np.linalg.norm(centers - x, axis=1) - radii))
+            limit = min(limit, SAFE_STEP_FRACTION * gap)
+        if length > limit:
+            step *= limit / length
+        x_new = x + step
+        if not np.all(np.isfinite(x_new)):
+            return points, 'diverged', k
+        points.append(x_new.copy())
+        if not safe and centers.shape[0] and not _segment_clear(x, x_new, centers, radii):
+            return points, 'collided', k + 1
+        x = x_new
+        if stall_exit and len(points) > window and \
+                np.linalg.norm(x - points[-1 - window]) < cfg.stall_distance:
+            return points, 'stalled', k + 1
+    return points, 'limit', max_steps
+
+
+def _describe_failure(path: np.ndarray, goal: np.ndarray, status: str, cfg: ApfConfig,
+                      centers: np.ndarray, radii: np.ndarray, *, scaled: bool,
+                      max_steps: int) -> str:
+    """One-line reason for a descent that did not reach the goal."""
+    end = path[-1]
+    away = float(np.linalg.norm(end - goal))
+    if status in ('collided', 'diverged'):
+        prev = path[-2] if len(path) > 1 else end
+        gaps = _segment_gaps(prev, end, centers, radii)
+        j = int(np.argmin(gaps))
+        jump = float(np.linalg.norm(end - prev))
+        if status == 'diverged':
+            return (f'descent diverged next to obstacle index {j} at {_fmt(end)} '
+                    f'(non-finite gradient)')
+        return (f'step {len(path) - 1} ({jump:.3g} m long) from {_fmt(prev)} enters obstacle '
+                f'index {j}, where the potential is undefined')
+    window = min(cfg.stall_window, len(path) - 1)
+    net = float(np.linalg.norm(end - path[-1 - window]))
+    travelled = float(np.sum(np.linalg.norm(np.diff(path[-1 - window:], axis=0), axis=1)))
+    grad = float(np.linalg.norm(_total_grad(end, goal, centers, radii, cfg, scaled)))
+    balanced = grad < BALANCE_RATIO * 2.0 * away  # |grad U| << |grad U_att|
+    if net < cfg.stall_distance and travelled > OSCILLATION_RATIO * cfg.stall_distance:
+        return f'oscillating around {_fmt(end)}, {away:.3f} m from the goal'
+    if net < cfg.stall_distance or balanced:
+        return (f'local minimum at {_fmt(end)}, {away:.3f} m from the goal '
+                f'(|grad U| = {grad:.3g}, attraction balanced by repulsion)')
+    return (f'step limit ({max_steps} steps) reached at {_fmt(end)}, {away:.3f} m from the '
+            f'goal and still moving')
+
+
+def _follow_route(route: list[np.ndarray], centers: np.ndarray, inflated: np.ndarray,
+                  cfg: ApfConfig) -> tuple[list[np.ndarray], int]:
+    """APF from subgoal to subgoal with hand-over and straight-segment fallback.
+
+    Invariant: the straight segment from the sub-leg start ``s`` to its subgoal is clear.
+    """
+    points = [route[0].copy()]
+    s = route[0]
+    iters = 0
+    for i in range(1, len(route)):
+        target = route[i]
+        following = route[i + 1] if i + 1 < len(route) else None
+        sub, status, k = _descend(s, target, centers, inflated, cfg,
+                                  scaled=cfg.goal_scaled_repulsion, safe=True,
+                                  clip=cfg.max_step_length, max_steps=cfg.leg_max_steps,
+                                  stall_exit=True, switch_to=following)
+        iters += k
+        if status == 'switched':
+            points.extend(sub[1:])
+            s = sub[-1]
+            continue
+        if status == 'reached':
+            points.extend(sub[1:])
+            points.append(target.copy())
+        else:
+            points.extend(_straight(s, target, cfg.max_step_length))
+        s = target
+    return points, iters
+
+
+def _straight(a: np.ndarray, b: np.ndarray, spacing: float) -> list[np.ndarray]:
+    """Points after ``a`` up to and including ``b``, at most ``spacing`` apart."""
+    n = max(1, int(math.ceil(np.linalg.norm(b - a) / spacing)))
+    return [a + (b - a) * (j / n) for j in range(1, n)] + [b.copy()]
+
+
+def _verified(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+              cfg: ApfConfig) -> np.ndarray | None:
+    """Thinned path if it clears the inflated spheres, else the raw one if it does, else None."""
+    thinned = _thin(path, cfg.thin_distance)
+    for candidate in (thinned, path):
+        if path_is_clear(candidate, centers, radii, cfg.safety_margin):
+            return candidate
+    return None
+
+
+def _thin(path: np.ndarray, min_distance: float) -> np.ndarray:
+    if len(path) <= 2:
+        return path.copy()
+    kept = [path[0]]
+    for p in path[1:-1]:
+        if np.linalg.norm(p - kept[-1]) >= min_distance:
+            kept.append(p)
+    if len(kept) > 1 and np.linalg.norm(path[-1] - kept[-1]) < min_distance:
+        kept.pop()
+    kept.append(path[-1])
+    return np.array(kept)
+
+
+# ---------------------------------------------------------------- internals: escape graph
+
+def _shell_directions(dim: int) -> tuple[np.ndarray, float]:
+    """Unit directions of the graph nodes around one sphere and the radius scale.
+
+    The scale makes every chord between neighbouring nodes clear the sphere: in 2D the
+    polygon circumscribes the circle (scale 1/cos(pi/M)); in 3D the shell is scaled by
+    1/cos(theta) with theta the largest nearest-neighbour angle, so chords up to twice that
+    angle stay outside.
+    """
+    if dim == 2:
+        ang = 2.0 * math.pi * np.arange(RING_POINTS_2D) / RING_POINTS_2D
+        return np.column_stack([np.cos(ang), np.sin(ang)]), 1.0 / math.cos(
+            math.pi / RING_POINTS_2D)
+    n = SHELL_POINTS_3D
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * i
+    rxy = np.sqrt(1.0 - z ** 2)
+    dirs = np.column_stack([rxy * np.cos(phi), rxy * np.sin(phi), z])
+    cosines = np.clip(dirs @ dirs.T, -1.0, 1.0)
+    np.fill_diagonal(cosines, -1.0)
+    theta = float(np.max(np.arccos(np.max(cosines, axis=1))))
+    return dirs, 1.0 / math.cos(theta)
+
+
+def _graph_route(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
+                 inflated: np.ndarray) -> tuple[list[np.ndarray] | None, int]:
+    """Shortest visibility-graph route start -> goal (list of points) and the node count."""
+    if _segment_clear(start, goal, centers, inflated):
+        return [start.copy(), goal.copy()], 2
+    dirs, scale = _shell_directions(start.shape[0])
+    ring = (centers[:, None, :] + (inflated * scale + RING_GAP_M)[:, None, None] * dirs)
+    ring = ring.reshape(-1, start.shape[0])
+    gaps = np.min(np.linalg.norm(ring[:, None, :] - centers, axis=-1) - inflated, axis=1)
+    nodes = np.vstack([start, goal, ring[gaps > 0.5 * RING_GAP_M]])
+    n = len(nodes)
+    ii, jj = np.triu_indices(n, k=1)
+    graph = nx.Graph()
+    graph.add_nodes_from(range(n))
+    for lo in range(0, len(ii), PAIR_CHUNK):
+        a_idx, b_idx = ii[lo:lo + PAIR_CHUNK], jj[lo:lo + PAIR_CHUNK]
+        a, b = nodes[a_idx], nodes[b_idx]
+        clear = _pairs_clear(a, b, centers, inflated)
+        lengths = np.linalg.norm(b[clear] - a[clear], axis=1)
+        graph.add_weighted_edges_from(
+            zip(a_idx[clear].tolist(), b_idx[clear].tolist(), lengths.tolist()))
+
+    def heuristic(u: int, v: int) -> float:
+        return float(np.linalg.norm(nodes[u] - nodes[v]))
+
+    try:
+        ids = nx.astar_path(graph, 0, 1, heuristic=heuristic, weight='weight')
+    except nx.NetworkXNoPath:
+        return None, n
+    route = [nodes[k].copy() for k in ids]
+    route[0], route[-1] = start.copy(), goal.copy()
+    return route, n
+
+
+# ---------------------------------------------------------------- internals: geometry
+
+def _segment_gaps(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
+                  radii: np.ndarray) -> np.ndarray:
+    """Distance from segments a-b (shape (..., dim)) to sphere surfaces, shape (..., n)."""
+    ab = b - a
+    denom = np.sum(ab * ab, axis=-1)[..., None]  # (..., 1)
+    ac = centers - a[..., None, :]  # (..., n, dim)
+    t = np.sum(ac * ab[..., None, :], axis=-1) / np.where(denom > 0.0, denom, 1.0)
+    t = np.clip(np.where(denom > 0.0, t, 0.0), 0.0, 1.0)
+    closest = a[..., None, :] + t[..., None] * ab[..., None, :]
+    return np.linalg.norm(closest - centers, axis=-1) - radii
+
+
+def _pairs_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
+                 radii: np.ndarray) -> np.ndarray:
+    """Whether each segment a[p]-b[p] (shape (P, dim)) clears every sphere, shape (P,).
+
+    Same test as :func:`_segment_gaps` in expanded form (squared distances, einsum), about
+    twice as fast for the graph's many node pairs; rounding is ~1e-13 m, far below the
+    RING_GAP_M of the nodes.
+    """
+    ab = b - a
+    ab2 = np.einsum('pd,pd->p', ab, ab)
+    inv = np.where(ab2 > 0.0, 1.0 / np.where(ab2 > 0.0, ab2, 1.0), 0.0)
+    ac = centers[None, :, :] - a[:, None, :]  # (P, n, dim)
+    ac_ab = np.einsum('pnd,pd->pn', ac, ab)
+    t = np.clip(ac_ab * inv[:, None], 0.0, 1.0)
+    d2 = np.einsum('pnd,pnd->pn', ac, ac) - 2.0 * t * ac_ab + t * t * ab2[:, None]
+    return np.all(d2 >= radii ** 2, axis=1)
+
+
+def _segment_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
+                   radii: np.ndarray) -> bool:
+    if centers.shape[0] == 0:
+        return True
+    return bool(np.min(_segment_gaps(a, b, centers, radii)) > 0.0)
+
+
+def _clearance(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
+    if centers.shape[0] == 0:
+        return math.inf
+    if len(path) == 1:
+        return float(np.min(np.linalg.norm(centers - path[0], axis=1) - radii))
+    best = math.inf
+    for lo in range(0, len(path) - 1, PAIR_CHUNK):
+        hi = min(lo + PAIR_CHUNK, len(path) - 1)
+        gaps = _segment_gaps(path[lo:hi], path[lo + 1:hi + 1], centers, radii)
+        best = min(best, float(np.min(gaps)))
+    return best
+
+
+# ---------------------------------------------------------------- internals: validation
+
+def _is_real(value: object) -> bool:
+    return not isinstance(value, (bool, np.bool_)) and isinstance(
+        value, (int, float, np.integer, np.floating))
+
+
+def _fmt(p: np.ndarray) -> str:
+    return '[' + ', '.join(f'{v:.3f}' for v in p) + ']'
+
+
+def _scalar_or_array(u: np.ndarray) -> np.ndarray | float:
+    return float(u) if np.ndim(u) == 0 else u
+
+
+def _check_cfg(cfg: ApfConfig | None) -> ApfConfig:
+    if cfg is None:
+        return ApfConfig()
+    if not isinstance(cfg, ApfConfig):
+        raise ValueError(f'cfg must be an ApfConfig, got {type(cfg).__name__}')
+    return cfg
+
+
+def _as_point(value: np.ndarray, name: str, dim: int | None = None) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim != 1 or arr.shape[0] not in SUPPORTED_DIMS:
+        raise ValueError(f'{name} must have shape (dim,) with dim in {SUPPORTED_DIMS}, '
+                         f'got {arr.shape}')
+    if dim is not None and arr.shape[0] != dim:
+        raise ValueError(f'{name} has {arr.shape[0]} coordinates, expected {dim}')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{name} contains NaN or inf: {arr.tolist()}')
+    return arr
+
+
+def _as_points(value: np.ndarray, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim not in (1, 2) or arr.shape[-1] not in SUPPORTED_DIMS:
+        raise ValueError(f'{name} must have shape (dim,) or (N, dim) with dim in '
+                         f'{SUPPORTED_DIMS}, got {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{name} contains NaN or inf')
+    return arr
+
+
+def _check_x_goal(x: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    x = _as_points(x, 'x')
+    return x, _as_point(goal, 'goal', x.shape[-1])
+
+
+def _check_obstacles(centers: np.ndarray, radii: np.ndarray,
+                     dim: int) -> tuple[np.ndarray, np.ndarray]:
+    c = np.asarray(centers, dtype=float)
+    r = np.asarray(radii, dtype=float)
+    if c.size == 0 and r.size == 0:
+        return np.zeros((0, dim)), np.zeros(0)
+    if c.ndim != 2 or c.shape[1] != dim:
+        raise ValueError(f'centers must have shape (n, {dim}), got {c.shape}')
+    if r.ndim != 1 or r.shape[0] != c.shape[0]:
+        raise ValueError(f'radii must have shape ({c.shape[0]},) to match centers, '
+                         f'got {r.shape}')
+    if not np.all(np.isfinite(c)):
+        raise ValueError('centers contain NaN or inf')
+    if not np.all(np.isfinite(r)) or np.any(r <= 0.0):
+        raise ValueError(f'radii must be finite and > 0 m, got {r.tolist()}')
+    return c, r
+
+
+def _check_field_args(x, centers, radii, influence, goal, exponent, length=None):
+    x = _as_points(x, 'x')
+    dim = x.shape[-1]
+    centers, radii = _check_obstacles(centers, radii, dim)
+    if not _is_real(influence) or not math.isfinite(influence) or influence <= 0.0:
+        raise ValueError(f'influence must be a finite number > 0 m, got {influence!r}')
+    if goal is not None:
+        goal = _as_point(goal, 'goal', dim)
+    if not _is_real(exponent) or not math.isfinite(exponent) or exponent <= 1.0:
+        raise ValueError(f'goal_exponent must be a finite number > 1, got {exponent!r}')
+    if length is not None and (not _is_real(length) or not math.isfinite(length)
+                               or length <= 0.0):
+        raise ValueError(f'goal_length must be None or a finite number > 0 m, got {length!r}')
+    return x, centers, radii, goal
+
+
+def _check_problem(start, goal, centers, radii):
+    start = _as_point(start, 'start')
+    goal = _as_point(goal, 'goal', start.shape[0])
+    centers, radii = _check_obstacles(centers, radii, start.shape[0])
+    return start, goal, centers, radii
+
+
+def _check_path_args(path, centers, radii):
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[0] < 1 or path.shape[1] not in SUPPORTED_DIMS:
+        raise ValueError(f'path must have shape (K >= 1, dim in {SUPPORTED_DIMS}), '
+                         f'got {path.shape}')
+    if not np.all(np.isfinite(path)):
+        raise ValueError('path contains NaN or inf')
+    centers, radii = _check_obstacles(centers, radii, path.shape[1])
+    return path, centers, radii
+
+
+def _raise_if_inside(x: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> None:
+    if centers.shape[0] == 0:
+        return
+    gaps = np.linalg.norm(x[..., None, :] - centers, axis=-1) - radii
+    bad = np.argwhere(gaps <= 0.0)
+    if len(bad):
+        idx = tuple(bad[0])
+        point = x[idx[:-1]] if x.ndim > 1 else x
+        raise ValueError(f'x {_fmt(point)} lies inside or on obstacle index {idx[-1]} '
+                         f'(surface distance {gaps[idx]:.3g} m): eq. 4 is undefined there')
+
+
+def _raise_if_goal_inside(goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                          margin: float) -> None:
+    if centers.shape[0] == 0:
+        return
+    message = _inside_message('goal', goal, centers, radii, margin)
+    if message:
+        raise ValueError(message)
+
+
+def _start_blocked(start: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                   margin: float) -> str:
+    return _inside_message('start', start, centers, radii, margin)
+
+
+def _inside_message(label: str, point: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                    margin: float) -> str:
+    """'' if ``point`` keeps more than ``margin`` from every sphere, else a one-line reason."""
+    if centers.shape[0] == 0:
+        return ''
+    gaps = np.linalg.norm(centers - point, axis=1) - radii
+    j = int(np.argmin(gaps))
+    if gaps[j] > margin:
+        return ''
+    if margin == 0.0 or gaps[j] <= 0.0:
+        return (f'{label} {_fmt(point)} lies inside or on obstacle index {j} '
+                f'(surface distance {gaps[j]:.3f} m)')
+    return (f'{label} {_fmt(point)} lies inside the {margin:g} m safety margin of obstacle '
+            f'index {j} (surface distance {gaps[j]:.3f} m)')
+
+
+__all__ = [
+    'ApfConfig', 'ApfResult', 'ESCAPE_MODES', 'attractive_potential', 'attractive_gradient',
+    'repulsive_potential', 'repulsive_gradient', 'total_potential', 'total_gradient',
+    'plan_paper', 'plan_leg', 'plan_legs', 'path_clearance', 'path_is_clear', 'thin_path',
+]
