@@ -50,7 +50,7 @@ def _draw_projection(ax, rec: Recording, i: int, j: int) -> None:
     if rec.dock is not None:
         ax.scatter([rec.dock[i]], [rec.dock[j]], label='dock', **DOCK_STYLE)
     _set_limits(ax, rec, i, j)
-    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_aspect('equal', adjustable='box')
     ax.set_xlabel(f'{AXIS_NAMES[i]} [m]')
     ax.set_ylabel(f'{AXIS_NAMES[j]} [m]')
     ax.grid(True, linewidth=0.4, alpha=0.6)
@@ -71,10 +71,11 @@ def _set_limits(ax, rec: Recording, i: int, j: int) -> None:
         hi.append((rec.obstacle_centers[:, [i, j]] + rec.obstacle_radii[:, None]).max(axis=0))
     if not lo:
         return
-    lo_xy = np.min(lo, axis=0) - MARGIN_M
-    hi_xy = np.max(hi, axis=0) + MARGIN_M
-    ax.set_xlim(lo_xy[0], hi_xy[0])
-    ax.set_ylim(lo_xy[1], hi_xy[1])
+    lo_xy, hi_xy = np.min(lo, axis=0), np.max(hi, axis=0)
+    center = 0.5 * (lo_xy + hi_xy)
+    half = 0.5 * float(np.max(hi_xy - lo_xy)) + MARGIN_M   # same scale on both axes
+    ax.set_xlim(center[0] - half, center[0] + half)
+    ax.set_ylim(center[1] - half, center[1] + half)
 
 
 def plot_trajectory(bag_dir: str | os.PathLike, png_path: str | os.PathLike,

@@ -239,7 +239,7 @@ class NmpcSolver:
             guess[:self._nz] = io['lbx'][:self._nz] = io['ubx'][:self._nz] = z0
         guess_u = self._stage_view(guess)[:, self._u_col:self._u_col + d]
         guess_pos = self._predict(x0, guess_u)[1:, :d]
-        chosen = self._nearest(np.vstack([guess_pos, ref_pos]), centers, radii)
+        chosen = self._nearest(np.concatenate([guess_pos, ref_pos]), centers, radii)
         param = io['p']
         param[:self._p_ref] = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel()])
         obs_c = param[self._p_ref:self._p_rad].reshape(self.n_obs, d)
@@ -259,8 +259,8 @@ class NmpcSolver:
             status = str(stats.get('return_status', 'unknown'))
             iterations = 1 if cfg.rti else int(stats.get('iter_count', 0) or 0)
             ok = code == 0 and bool(stats.get('success', False))
-        if ok and not (math.isfinite(io['x'].sum()) and math.isfinite(io['lam_x'].sum())
-                       and math.isfinite(io['lam_g'].sum())):
+        if ok and not (_all_finite(io['x']) and _all_finite(io['lam_x'])
+                       and _all_finite(io['lam_g'])):
             ok, status = False, f'{status} (non-finite solution)'
         self._warm = ok
 
@@ -443,16 +443,15 @@ class NmpcSolver:
         d = self.dim
         c = np.asarray(centers, dtype=float)
         r = np.asarray(radii, dtype=float)
-        if c.size == 0:
-            c = np.zeros((0, d))
+        if c.size == 0 and r.size == 0:
+            return np.zeros((0, d)), np.zeros(0)
         if c.ndim != 2 or c.shape[1] != d:
             raise ValueError(f'obstacle_centers must have shape (M, {d}), got {c.shape}')
-        if r.shape != (c.shape[0],) and not (c.shape[0] == 0 and r.size == 0):
+        if r.shape != (c.shape[0],):
             raise ValueError(f'obstacle_radii must have shape ({c.shape[0]},), got {r.shape}')
-        r = r.reshape(c.shape[0])
-        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(r))):
+        if not (_all_finite(c) and _all_finite(r)):
             raise ValueError('obstacle_centers and obstacle_radii must be finite')
-        if np.any(r < 0.0):
+        if r.min() < 0.0:
             raise ValueError('obstacle_radii must be >= 0')
         return c, r
 
@@ -469,13 +468,11 @@ class NmpcSolver:
     def _nearest(self, points: np.ndarray, centers: np.ndarray,
                  radii: np.ndarray) -> np.ndarray:
         """Indices of the (at most K) obstacles whose surface is closest to the horizon."""
-        if centers.shape[0] == 0:
-            return np.zeros(0, dtype=int)
+        if centers.shape[0] <= self.n_obs:
+            return np.arange(centers.shape[0])
         dist2 = ((centers * centers).sum(axis=1)[:, None] + (points * points).sum(axis=1)[None, :]
                  - 2.0 * centers @ points.T)  # m^2, (M, P)
         clearance = np.sqrt(np.maximum(dist2.min(axis=1), 0.0)) - radii
-        if centers.shape[0] <= self.n_obs:
-            return np.argsort(clearance, kind='stable')
         chosen = np.argpartition(clearance, self.n_obs - 1)[:self.n_obs]
         return chosen[np.argsort(clearance[chosen], kind='stable')]
 
@@ -511,11 +508,16 @@ def _violation(pos: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float
     return float(max(np.max(radii[None, :] - dist), 0.0))
 
 
+def _all_finite(arr: np.ndarray) -> bool:
+    """True when every entry is finite (fast path: a finite sum)."""
+    return math.isfinite(arr.sum()) or bool(np.isfinite(arr).all())
+
+
 def _checked(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != shape:
         raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
-    if not np.all(np.isfinite(arr)):
+    if not _all_finite(arr):
         raise ValueError(f'{name} must be finite (no NaN or inf)')
     return arr
 
