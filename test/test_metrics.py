@@ -113,8 +113,10 @@ def mission_status(t: float, state: str, visited: int, total: int, capture: floa
                    extra_ns: int = 0) -> tuple[int, str, DiagnosticArray]:
     values = {'state': state, 'leg': visited, 'legs_total': total + 1,
               'targets_visited': visited, 'targets_total': total, 'goal': '0 0',
-              'capture_radius_m': capture, 'odom_stamp': repr(t), 'path_stamp': 0.0}
-    return (log_ns(t, extra_ns), '/mission/status', diagnostic('mission', t, values))
+              'capture_radius_m': capture, 'odom_stamp': int(round(t * 1e9)),
+              'path_stamp': 0}
+    # header stamp later than odom_stamp: the metrics must time the mission by odom_stamp
+    return (log_ns(t, extra_ns), '/mission/status', diagnostic('mission', t + 0.5, values))
 
 
 # --- straight line at constant acceleration -------------------------------------------------
@@ -198,6 +200,9 @@ def square_samples():
     return points, velocities
 
 
+FALLBACKS = {10: 'brake', 20: 'shifted_plan', 30: 'True'}   # steps that did not use the solver
+
+
 @pytest.fixture
 def square_bag(tmp_path):
     points, velocities = square_samples()
@@ -215,7 +220,8 @@ def square_bag(tmp_path):
     for k in range(1, 101):   # solve 1..100 ms, latency twice that
         t = k * 0.01
         values = {'solve_ms': float(k), 'latency_ms': 2.0 * k, 'iterations': 5,
-                  'solver_status': 'Solve_Succeeded', 'fallback': k in (10, 20, 30),
+                  'solver_status': 'Solve_Succeeded',
+                  'fallback': FALLBACKS.get(k, '' if k % 2 else 'False'),
                   'max_slack_m': 0.05 if k == 50 else 0.0}
         events.append((log_ns(t, 200), '/nmpc/status', diagnostic('nmpc', t, values)))
     t_end = (len(points) - 1) * STEP

@@ -26,13 +26,13 @@ sample counts once); commands are the ``/chaser/accel_cmd`` messages with distin
 | `nmpc_solve_ms` | median and p99 of `solve_ms` of `/nmpc/status` (**) |
 | `nmpc_latency_ms` | median and p99 of `latency_ms` of `/nmpc/status` (**) |
 | `nmpc_steps` | number of `nmpc` statuses (control steps) |
-| `nmpc_fallbacks` | control steps whose `fallback` is true |
+| `nmpc_fallbacks` | control steps whose `fallback` names a fallback (not '' / false) |
 | `nmpc_max_slack_m` | max of `max_slack_m` (keep-out constraint violation), m |
 | `legs_planned` | `/planner/path` messages (one per planned leg) |
 | `success` | all targets visited, returned to the dock and zero collisions |
 
-(*) the COMPLETE status' `odom_stamp` value, else its header stamp; a mission that never
-completes is timed to its last odometry sample. (**) p99: 99th percentile, linear
+(*) the COMPLETE status' `odom_stamp` value (integer ns), else its header stamp; a mission
+that never completes is timed to its last odometry sample. (**) p99: 99th percentile, linear
 interpolation between samples (numpy's default).
 
 The paper's eight metrics (section V, Table I), under `paper`:
@@ -76,7 +76,7 @@ MARKER_ADD = 0           # visualization_msgs/Marker.ADD
 CURVATURE_MIN_SEGMENT_M = 1e-6   # m, shorter displacements carry no direction
 SPEED_EPS_MPS = 1e-9             # m/s, below this the velocity direction is undefined
 PERCENTILE = 99.0
-TRUE_WORDS = ('true', '1', 'yes')
+NO_FALLBACK = ('', 'false', '0', 'no', 'none')  # `fallback` values meaning the solver was used
 
 
 @dataclass(frozen=True)
@@ -256,6 +256,14 @@ def _int(values: Mapping[str, str], key: str) -> int | None:
     return int(round(v)) if v is not None else None
 
 
+def _stamp_value_ns(values: Mapping[str, str], key: str) -> int | None:
+    """Parse a stamp key-value given in integer nanoseconds (e.g. ``odom_stamp``)."""
+    try:
+        return int(str(values[key]).strip())
+    except (KeyError, ValueError):
+        return None
+
+
 def _stats(samples: list[float]) -> dict[str, float | None]:
     if not samples:
         return {'median': None, 'p99': None}
@@ -348,8 +356,8 @@ def compute_metrics(bag_dir: str | os.PathLike, topics: TopicNames | None = None
     t_start = float(rec.cmd_t[0]) if len(rec.cmd_t) else float(rec.odom_t[0])
     log_start = int(rec.cmd_log_ns[0]) if len(rec.cmd_t) else int(rec.odom_log_ns[0])
     if complete is not None:
-        t_end = _float(complete.values, 'odom_stamp')
-        t_end = t_end if t_end is not None else complete.t_s
+        stamp_ns = _stamp_value_ns(complete.values, 'odom_stamp')
+        t_end = stamp_ns / NS_PER_S if stamp_ns is not None else complete.t_s
         log_end = complete.log_ns
     else:
         t_end, log_end = float(rec.odom_t[-1]), int(rec.odom_log_ns[-1])
@@ -363,7 +371,7 @@ def compute_metrics(bag_dir: str | os.PathLike, topics: TopicNames | None = None
     latency = [v for v in (_float(s.values, 'latency_ms') for s in rec.nmpc) if v is not None]
     slack = [v for v in (_float(s.values, 'max_slack_m') for s in rec.nmpc) if v is not None]
     fallbacks = sum(1 for s in rec.nmpc
-                    if str(s.values.get('fallback', '')).strip().lower() in TRUE_WORDS)
+                    if str(s.values.get('fallback', '')).strip().lower() not in NO_FALLBACK)
     success = bool(targets_total > 0 and targets_visited >= targets_total and returned
                    and collisions == 0)
     return {

@@ -90,7 +90,8 @@ def plot_trajectory(bag_dir: str | os.PathLike, png_path: str | os.PathLike,
         _draw_projection(ax, rec, i, j)
         if len(projections) > 1:
             ax.set_title(f'{AXIS_NAMES[i]}-{AXIS_NAMES[j]} projection')
-    fig.suptitle(title if title is not None else f'Mission trajectory: {Path(bag_dir).name}')
+    where = '/'.join(Path(bag_dir).resolve().parts[-2:])   # e.g. <run folder>/bag
+    fig.suptitle(title if title is not None else f'Mission trajectory: {where}')
     fig.tight_layout()
     out = Path(png_path)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -37,9 +37,13 @@ microseconds per argument otherwise).
 """
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 import math
+import os
+import sys
 import time
+from typing import Iterator
 
 import casadi as ca
 import numpy as np
@@ -92,11 +96,16 @@ class NmpcConfig:
     """Iteration limit of the solver (SQP iterations, or IPOPT / FATROP iterations)."""
     tol: float = 1e-6
     """Convergence tolerance on primal and dual infeasibility (all solvers)."""
-    rti: bool = False
-    """Real-time iteration: one full SQP step per call (SQP solvers only)."""
+    rti: bool = True
+    """Real-time iteration: one full Gauss-Newton SQP step per call (SQP solvers; the
+    interior-point solvers 'ipopt' and 'fatrop' always iterate to convergence).
+
+    The default: its time per period is bounded and, because each linearised keep-out is a
+    tangent half-plane (inside the free space), every RTI plan with zero slack is
+    collision-free. ``False`` iterates sqpmethod to convergence (``max_iter``, ``tol``)."""
     model: str = 'double_integrator'
     """Name of the prediction model in ``debris_core.dynamics.MODEL_FACTORIES``."""
-    hpipm_mode: str = 'speed'
+    hpipm_mode: str = 'balance'
     """HPIPM preset for 'sqp_hpipm': 'speed_abs', 'speed', 'balance' or 'robust'."""
     solver_options: dict = field(default_factory=dict)
     """Extra options merged into the CasADi solver options (advanced)."""
@@ -116,8 +125,6 @@ class NmpcConfig:
             raise ValueError(f'solver must be one of {SOLVERS}, got {self.solver!r}')
         if not isinstance(self.rti, bool):
             raise ValueError(f'rti must be a bool, got {self.rti!r}')
-        if self.rti and self.solver not in SQP_SOLVERS:
-            raise ValueError(f'rti requires an SQP solver {SQP_SOLVERS}, got {self.solver!r}')
         if self.hpipm_mode not in HPIPM_MODES:
             raise ValueError(f'hpipm_mode must be one of {HPIPM_MODES}, got {self.hpipm_mode!r}')
         if not isinstance(self.model, str):
@@ -171,6 +178,7 @@ class NmpcSolver:
         self.n_obs = config.max_obstacles
         self._nw = dim + 1  # stage control [u, sigma]
         self._structured = config.solver in STRUCTURED_SOLVERS
+        self._rti = config.rti and config.solver in SQP_SOLVERS
         self._nz = 3 * dim  # structured stage state [p, v, u_prev]
         if self._structured:
             self._x_stride, self._x_tail = self._nz + self._nw, self._nz
@@ -184,9 +192,11 @@ class NmpcSolver:
         self.n_var = n * self._x_stride + self._x_tail
         self.n_con = n * self._g_stride
         self._phi, self._gamma = self._prediction_matrices()
-        self._build()
-        # persistent numpy arrays bound once to the solver's inputs and outputs
-        self._buf, self._eval = self._solver.buffer()
+        with _quiet_stdout():  # qpOASES prints its licence banner on creation
+            self._build()
+            # persistent numpy arrays bound once to the solver's inputs and outputs
+            self._buf, self._eval = self._solver.buffer()
+        self._first_call = True
         self._io: dict[str, np.ndarray] = {}
         for i, name in enumerate(self._solver.name_in()):
             self._io[name] = np.zeros(self._solver.nnz_in(i))
@@ -234,11 +244,18 @@ class NmpcSolver:
             guess[:] = 0.0
             lam_x0[:] = 0.0
             lam_g0[:] = 0.0
-        if self._structured:  # z_0 = [x0, u_prev] is fixed through its bounds
-            z0 = np.concatenate([x0, u_prev])
-            guess[:self._nz] = io['lbx'][:self._nz] = io['ubx'][:self._nz] = z0
         guess_u = self._stage_view(guess)[:, self._u_col:self._u_col + d]
-        guess_pos = self._predict(x0, guess_u)[1:, :d]
+        guess_x = self._predict(x0, guess_u)
+        if self._structured:  # dynamically consistent states; z_0 = [x0, u_prev] via bounds
+            z0 = np.concatenate([x0, u_prev])
+            io['lbx'][:self._nz] = io['ubx'][:self._nz] = z0
+            stages = self._stage_view(guess)
+            stages[:, :self.nx] = guess_x[:-1]
+            stages[0, self.nx:self._nz] = u_prev
+            stages[1:, self.nx:self._nz] = guess_u[:-1]
+            guess[n * self._x_stride:n * self._x_stride + self.nx] = guess_x[-1]
+            guess[n * self._x_stride + self.nx:] = guess_u[-1]
+        guess_pos = guess_x[1:, :d]
         chosen = self._nearest(np.concatenate([guess_pos, ref_pos]), centers, radii)
         param = io['p']
         param[:self._p_ref] = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel()])
@@ -250,14 +267,19 @@ class NmpcSolver:
         obs_c[:chosen.size] = centers[chosen]
         obs_r[:chosen.size] = radii[chosen] + cfg.keepout_margin
 
-        self._eval()  # zero-copy call into the solver
+        if self._first_call:  # qpOASES prints its banner again when its memory is set up
+            with _quiet_stdout():
+                self._eval()
+            self._first_call = False
+        else:
+            self._eval()  # zero-copy call into the solver
         code = self._buf.ret()
-        if cfg.rti and code == 0:  # one SQP step: the QP's success is the step's
+        if self._rti and code == 0:  # one SQP step: the QP's success is the step's
             ok, status, iterations = True, RTI_STATUS, 1
         else:
             stats = self._buf.stats()
             status = str(stats.get('return_status', 'unknown'))
-            iterations = 1 if cfg.rti else int(stats.get('iter_count', 0) or 0)
+            iterations = 1 if self._rti else int(stats.get('iter_count', 0) or 0)
             ok = code == 0 and bool(stats.get('success', False))
         if ok and not (_all_finite(io['x']) and _all_finite(io['lam_x'])
                        and _all_finite(io['lam_g'])):
@@ -350,7 +372,7 @@ class NmpcSolver:
         if cfg.solver in SQP_SOLVERS:
             hess_fn = ca.Function('hess_f', [x_all, param], [ca.hessian(cost, x_all)[0]])
             hess = ca.sparsify(hess_fn(np.zeros(x_all.shape[0]), np.zeros(param.shape[0])))
-            if cfg.rti:
+            if self._rti:
                 self._solver = self._rti_function(x_all, param, g_all, cost, hess)
                 return
             opts.update(self._sqp_options(x_all, param, g_all, hess))
@@ -492,6 +514,25 @@ class NmpcSolver:
             u_plan[k] = np.clip(-x[d:] / cfg.dt, -cfg.a_max, cfg.a_max)
             x = self.a_d @ x + self.b_d @ u_plan[k]
         return u_plan, FALLBACK_BRAKE
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence the C-level standard output (file descriptor 1) for the block."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stdout (e.g. captured): nothing to do
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, 'w', encoding='utf-8') as devnull:
+            os.dup2(devnull.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
 
 
 def _shift_into(dst: np.ndarray, src: np.ndarray, n: int, stride: int, tail: int) -> None:

@@ -1,0 +1,208 @@
+"""Tests of the NMPC core (nmpc_controller.nmpc): agreement, bounds, convergence, keep-out,
+fallback and input validation. No timing is asserted."""
+import numpy as np
+import pytest
+
+from debris_core.dynamics import DiscreteModel, make_model, saturate
+from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
+from nmpc_controller.reference import PathReference
+
+N = 20
+A_MAX = 0.2  # m/s^2
+
+
+def fixed_problem():
+    """A chaser heading at 0.2 m/s past a circle whose keep-out is active, one far one."""
+    x0 = np.array([0.0, 0.0, 0.2, 0.02])
+    u_prev = np.array([0.05, 0.0])
+    ref_pos = np.array([[0.025 * (k + 1), 0.0] for k in range(N)])
+    ref_vel = np.tile([0.25, 0.0], (N, 1))
+    centers = np.array([[0.45, 0.04], [3.0, 3.0]])
+    radii = np.array([0.2, 0.5])
+    return x0, u_prev, ref_pos, ref_vel, centers, radii
+
+
+def closed_loop(solver, x0, reference, centers, radii, steps, dim=2):
+    """Fly ``steps`` periods on the exact plant; return states, commands and results."""
+    cfg = solver.config
+    plant = DiscreteModel(make_model(cfg.model, dim), cfg.dt)
+    x, u = np.asarray(x0, dtype=float), np.zeros(dim)
+    states, commands, results = [x], [], []
+    for _ in range(steps):
+        ref_pos, ref_vel = reference(x)
+        result = solver.solve(x, u, ref_pos, ref_vel, centers, radii)
+        u = result.u
+        x = plant.step(x, saturate(u, cfg.a_max))
+        states.append(x)
+        commands.append(u)
+        results.append(result)
+    return np.array(states), np.array(commands), results
+
+
+def test_structured_solvers_agree_with_ipopt_on_a_fixed_problem():
+    problem = fixed_problem()
+    reference = NmpcSolver(NmpcConfig(solver='ipopt', rti=False, tol=1e-10, max_iter=500), 2)
+    ref = reference.solve(*problem)
+    assert ref.success
+    # the keep-out of the first circle (0.2 m + 0.1 m margin) is active in the solution
+    clearance = np.linalg.norm(ref.x_plan[:, :2] - problem[4][0], axis=1) - 0.3
+    assert clearance.min() == pytest.approx(0.0, abs=1e-6)
+    for solver in ('sqp_qpoases', 'sqp_hpipm', 'fatrop'):
+        result = NmpcSolver(NmpcConfig(solver=solver, rti=False, tol=1e-6, max_iter=500),
+                            2).solve(*problem)
+        assert result.success, (solver, result.status)
+        # tolerance: 1e-5 m/s^2 on every planned command, 1e-5 m / m/s on every state
+        np.testing.assert_allclose(result.u_plan, ref.u_plan, atol=1e-5, err_msg=solver)
+        np.testing.assert_allclose(result.x_plan, ref.x_plan, atol=1e-5, err_msg=solver)
+        assert result.max_slack_m < 1e-6
+
+
+def test_rti_closed_loop_matches_the_converged_sqp():
+    center, radius = np.array([1.2, 0.1]), 0.3
+    runs = {}
+    for rti in (True, False):
+        path = PathReference(np.array([[0.0, 0.0], [2.5, 0.0]]), 0.3, 0.05)
+        nmpc = NmpcSolver(NmpcConfig(rti=rti), 2)
+        states, commands, results = closed_loop(
+            nmpc, np.zeros(4), lambda x: path.horizon(x[:2], N, 0.1, velocity=x[2:]),
+            center[None, :], np.array([radius]), 250)
+        assert all(r.fallback == '' for r in results)
+        runs[rti] = (states, np.sum(np.linalg.norm(commands, axis=1)) * 0.1)
+    # one SQP step per period tracks like the converged SQP: delta-v within 1 %, path 1 cm
+    assert runs[True][1] == pytest.approx(runs[False][1], rel=0.01)
+    np.testing.assert_allclose(runs[True][0][:, :2], runs[False][0][:, :2], atol=0.01)
+
+
+@pytest.mark.parametrize('solver, rti', [('sqp_qpoases', True), ('sqp_hpipm', True),
+                                         ('sqp_qpoases', False)])
+def test_bounds_hold_and_fixed_target_reached_at_rest(solver, rti):
+    target = np.array([3.0, -2.0])
+    nmpc = NmpcSolver(NmpcConfig(solver=solver, rti=rti), 2)
+    states, commands, results = closed_loop(
+        nmpc, np.zeros(4), lambda x: (np.tile(target, (N, 1)), np.zeros((N, 2))),
+        np.zeros((0, 2)), np.zeros(0), 400)
+    assert all(r.success and r.fallback == '' for r in results)
+    assert np.all(np.abs(commands) <= A_MAX + 1e-12)
+    assert np.abs(commands).max() == pytest.approx(A_MAX)  # saturation was needed
+    for r in results:
+        assert np.all(np.abs(r.u_plan) <= A_MAX + 1e-12)
+    np.testing.assert_allclose(states[-1, :2], target, atol=1e-3)
+    np.testing.assert_allclose(states[-1, 2:], 0.0, atol=1e-3)
+
+
+def test_three_dimensional_target_reached():
+    target = np.array([1.0, 0.5, -0.8])
+    nmpc = NmpcSolver(NmpcConfig(), 3)
+    states, commands, _ = closed_loop(
+        nmpc, np.zeros(6), lambda x: (np.tile(target, (N, 1)), np.zeros((N, 3))),
+        np.array([[5.0, 5.0, 5.0]]), np.array([0.5]), 300, dim=3)
+    assert np.all(np.abs(commands) <= A_MAX + 1e-12)
+    np.testing.assert_allclose(states[-1, :3], target, atol=1e-3)
+    np.testing.assert_allclose(states[-1, 3:], 0.0, atol=1e-3)
+
+
+@pytest.mark.parametrize('solver', ['sqp_qpoases', 'sqp_hpipm'])
+def test_keepout_respected_around_a_sphere_on_the_straight_line(solver):
+    center, radius, margin = np.array([2.0, 0.03]), 0.5, 0.1
+    path = PathReference(np.array([[0.0, 0.0], [4.0, 0.0]]), 0.3, 0.05)
+    nmpc = NmpcSolver(NmpcConfig(solver=solver, keepout_margin=margin), 2)
+    states, _, results = closed_loop(
+        nmpc, np.zeros(4),
+        lambda x: path.horizon(x[:2], N, nmpc.config.dt, velocity=x[2:]),
+        center[None, :], np.array([radius]), 350)
+    distance = np.linalg.norm(states[:, :2] - center, axis=1)
+    assert distance.min() >= radius + margin - 1e-3  # the margin holds, not only the sphere
+    assert distance.min() <= radius + margin + 0.05  # and the straight line was left for it
+    assert all(r.max_slack_m <= 1e-3 for r in results)
+    np.testing.assert_allclose(states[-1, :2], [4.0, 0.0], atol=0.02)
+
+
+def test_nearest_obstacles_are_selected():
+    rng = np.random.default_rng(11)
+    far = rng.uniform(20.0, 30.0, size=(10, 2))
+    near = np.array([[0.5, 0.3], [1.0, -0.4], [1.5, 0.5]])
+    centers = np.vstack([far[:4], near, far[4:]])
+    radii = np.full(centers.shape[0], 0.1)
+    nmpc = NmpcSolver(NmpcConfig(max_obstacles=3), 2)
+    x0, u_prev, ref_pos, ref_vel, _, _ = fixed_problem()
+    result = nmpc.solve(x0, u_prev, ref_pos, ref_vel, centers, radii)
+    assert sorted(result.obstacle_indices.tolist()) == [4, 5, 6]
+    empty = nmpc.solve(x0, u_prev, ref_pos, ref_vel, np.zeros((0, 2)), np.zeros(0))
+    assert empty.success and empty.obstacle_indices.size == 0
+
+
+def test_fallback_brakes_when_the_solver_cannot_converge():
+    # one SQP iteration cannot satisfy the convergence test: no plan yet, so brake
+    nmpc = NmpcSolver(NmpcConfig(rti=False, max_iter=1), 2)
+    x0 = np.array([1e6, -1e6, 3.0, -0.05])  # absurd start: 1000 km away, 3 m/s
+    ref_pos, ref_vel = np.zeros((N, 2)), np.zeros((N, 2))
+    result = nmpc.solve(x0, np.zeros(2), ref_pos, ref_vel, np.array([[0.0, 0.0]]),
+                        np.array([1.0]))
+    assert not result.success
+    assert result.fallback == 'brake'
+    np.testing.assert_allclose(result.u, np.clip(-x0[2:] / 0.1, -A_MAX, A_MAX))
+    assert np.all(np.isfinite(result.u_plan)) and np.all(np.abs(result.u_plan) <= A_MAX)
+    assert np.all(np.isfinite(result.x_plan))
+
+
+def test_fallback_uses_the_shifted_plan_then_brakes_on_garbage_output():
+    nmpc = NmpcSolver(NmpcConfig(), 2)
+    problem = fixed_problem()
+    good = nmpc.solve(*problem)
+    assert good.success and good.fallback == ''
+
+    real_eval = nmpc._eval
+
+    def garbage():  # the solver "returns" NaN
+        real_eval()
+        nmpc._io['x'][:] = np.nan
+
+    nmpc._eval = garbage
+    for k in range(1, N):
+        result = nmpc.solve(*problem)
+        assert not result.success and 'non-finite' in result.status
+        assert result.fallback == 'shifted_plan'
+        np.testing.assert_array_equal(result.u, good.u_plan[k])
+    result = nmpc.solve(*problem)
+    assert result.fallback == 'brake'
+    np.testing.assert_allclose(result.u, np.clip(-problem[0][2:] / 0.1, -A_MAX, A_MAX))
+    nmpc._eval = real_eval
+    recovered = nmpc.solve(*problem)
+    assert recovered.success and recovered.fallback == ''
+
+
+@pytest.mark.parametrize('field, value', [
+    ('horizon', 1), ('horizon', 2.5), ('dt', 0.0), ('dt', float('nan')), ('a_max', -0.2),
+    ('w_track', 0.0), ('smoothness_weight', -1.0), ('slack_weight', 0.0),
+    ('max_obstacles', 0), ('solver', 'osqp'), ('max_iter', 0), ('rti', 'yes'),
+    ('hpipm_mode', 'fast'), ('tol', float('inf')), ('keepout_margin', -0.1),
+])
+def test_bad_config_rejected(field, value):
+    with pytest.raises(ValueError, match=field):
+        NmpcConfig(**{field: value})
+
+
+def test_bad_model_and_dim_rejected():
+    with pytest.raises(ValueError, match='model'):
+        NmpcSolver(NmpcConfig(model='hill'), 2)
+    with pytest.raises(ValueError, match='dim'):
+        NmpcSolver(NmpcConfig(), 4)
+
+
+@pytest.fixture(scope='module')
+def shared_solver():
+    return NmpcSolver(NmpcConfig(), 2)
+
+
+@pytest.mark.parametrize('index, value, match', [
+    (0, np.zeros(3), 'x0'), (0, np.array([0.0, np.nan, 0.0, 0.0]), 'x0'),
+    (1, np.zeros(3), 'u_prev'), (2, np.zeros((N - 1, 2)), 'ref_pos'),
+    (3, np.full((N, 2), np.inf), 'ref_vel'), (4, np.zeros((2, 3)), 'obstacle_centers'),
+    (5, np.array([0.1]), 'obstacle_radii'), (5, np.array([0.1, -0.5]), 'obstacle_radii'),
+    (4, np.array([[np.nan, 0.0], [1.0, 1.0]]), 'finite'),
+])
+def test_bad_inputs_rejected(shared_solver, index, value, match):
+    args = list(fixed_problem())
+    args[index] = value
+    with pytest.raises(ValueError, match=match):
+        shared_solver.solve(*args)
