@@ -11,7 +11,7 @@ WORLD ?= config/default_world.yaml
 PARAMS ?= config/mission.yaml
 MISSION_ARGS ?=
 
-.PHONY: venv build mission test bench bench-nmpc clean
+.PHONY: venv build mission test bench bench-nmpc bench-recorder bench-paper bench-campaign clean
 
 venv: $(STAMP)
 $(STAMP): requirements.txt
@@ -32,10 +32,22 @@ mission: build
 test: build
 	$(ENV) python -m pytest -q test
 
-bench: bench-nmpc
+bench: bench-nmpc bench-recorder bench-paper bench-campaign
 
 bench-nmpc: build
 	$(ENV) python bench/nmpc_bench.py
+
+bench-recorder: build
+	$(ENV) python bench/recorder_bench.py
+
+bench-paper: build
+	$(ENV) python bench/paper_bench.py
+
+# WORLDS and SEED are arguments: make bench-campaign WORLDS=500 SEED=1
+WORLDS ?= 500
+SEED ?= 1
+bench-campaign: build
+	$(ENV) python bench/campaign_bench.py --worlds $(WORLDS) --seed $(SEED)
 
 clean:
 	rm -rf build install log
