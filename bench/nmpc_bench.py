@@ -258,7 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     runs.insert(2, Run(DO_MPC, do_mpc_ctrl, base))
 
     print(f'NMPC benchmark: N = {base.horizon}, dt = {base.dt} s, {N_OBSTACLES} obstacles, '
-          f'{args.steps} periods, {len(runs)} solvers interleaved', file=sys.stderr)
+          f'{args.steps} periods, {len(runs)} solvers interleaved, each in its own closed loop',
+          flush=True)
     gc.collect()
     t_wall = time.perf_counter()
     for k in range(args.steps):

@@ -57,20 +57,35 @@ def test_structured_solvers_agree_with_ipopt_on_a_fixed_problem():
         assert result.max_slack_m < 1e-6
 
 
+def leader(path):
+    """Reference of a virtual leader flying the path's profile from its start (time-based)."""
+    state = {'pos': path.points[0].copy(), 'vel': np.zeros(path.dim)}
+
+    def reference(_x):
+        ref_pos, ref_vel = path.horizon(state['pos'], N, 0.1, velocity=state['vel'])
+        state['pos'], state['vel'] = ref_pos[0], ref_vel[0]
+        return ref_pos, ref_vel
+    return reference
+
+
 def test_rti_closed_loop_matches_the_converged_sqp():
-    center, radius = np.array([1.2, 0.1]), 0.3
+    # a leader on a straight line through a sphere 0.1 m off the line: hard avoidance
+    center, radius = np.array([2.0, 0.1]), 0.5
     runs = {}
     for rti in (True, False):
-        path = PathReference(np.array([[0.0, 0.0], [2.5, 0.0]]), 0.3, 0.05)
+        path = PathReference(np.array([[0.0, 0.0], [4.0, 0.0]]), 0.3, 0.05)
         nmpc = NmpcSolver(NmpcConfig(rti=rti), 2)
         states, commands, results = closed_loop(
-            nmpc, np.zeros(4), lambda x: path.horizon(x[:2], N, 0.1, velocity=x[2:]),
-            center[None, :], np.array([radius]), 250)
+            nmpc, np.zeros(4), leader(path), center[None, :], np.array([radius]), 400)
         assert all(r.fallback == '' for r in results)
         runs[rti] = (states, np.sum(np.linalg.norm(commands, axis=1)) * 0.1)
-    # one SQP step per period tracks like the converged SQP: delta-v within 1 %, path 1 cm
-    assert runs[True][1] == pytest.approx(runs[False][1], rel=0.01)
-    np.testing.assert_allclose(runs[True][0][:, :2], runs[False][0][:, :2], atol=0.01)
+    # one SQP step per period flies like the converged SQP: delta-v within 2 % on this
+    # manoeuvre (measured 1.3 %), the same side of the sphere, the same end point
+    assert runs[True][1] == pytest.approx(runs[False][1], rel=0.02)
+    abeam = [states[np.argmin(np.abs(states[:, 0] - center[0])), 1] for states, _ in
+             runs.values()]  # lateral position when passing the centre
+    assert abeam[0] * abeam[1] > 0.0 and min(abs(y) for y in abeam) > radius
+    np.testing.assert_allclose(runs[True][0][-1], runs[False][0][-1], atol=1e-3)
 
 
 @pytest.mark.parametrize('solver, rti', [('sqp_qpoases', True), ('sqp_hpipm', True),
@@ -103,18 +118,17 @@ def test_three_dimensional_target_reached():
 
 @pytest.mark.parametrize('solver', ['sqp_qpoases', 'sqp_hpipm'])
 def test_keepout_respected_around_a_sphere_on_the_straight_line(solver):
+    # the reference runs straight through the sphere (centre 3 cm off the line)
     center, radius, margin = np.array([2.0, 0.03]), 0.5, 0.1
     path = PathReference(np.array([[0.0, 0.0], [4.0, 0.0]]), 0.3, 0.05)
     nmpc = NmpcSolver(NmpcConfig(solver=solver, keepout_margin=margin), 2)
     states, _, results = closed_loop(
-        nmpc, np.zeros(4),
-        lambda x: path.horizon(x[:2], N, nmpc.config.dt, velocity=x[2:]),
-        center[None, :], np.array([radius]), 350)
+        nmpc, np.zeros(4), leader(path), center[None, :], np.array([radius]), 400)
     distance = np.linalg.norm(states[:, :2] - center, axis=1)
     assert distance.min() >= radius + margin - 1e-3  # the margin holds, not only the sphere
     assert distance.min() <= radius + margin + 0.05  # and the straight line was left for it
-    assert all(r.max_slack_m <= 1e-3 for r in results)
-    np.testing.assert_allclose(states[-1, :2], [4.0, 0.0], atol=0.02)
+    assert all(r.max_slack_m <= 1e-3 and r.fallback == '' for r in results)
+    np.testing.assert_allclose(states[-1, :2], [4.0, 0.0], atol=1e-3)
 
 
 def test_nearest_obstacles_are_selected():
@@ -132,17 +146,30 @@ def test_nearest_obstacles_are_selected():
 
 
 def test_fallback_brakes_when_the_solver_cannot_converge():
-    # one SQP iteration cannot satisfy the convergence test: no plan yet, so brake
+    # one SQP iteration cannot converge on the active keep-out: no plan yet, so brake
     nmpc = NmpcSolver(NmpcConfig(rti=False, max_iter=1), 2)
-    x0 = np.array([1e6, -1e6, 3.0, -0.05])  # absurd start: 1000 km away, 3 m/s
-    ref_pos, ref_vel = np.zeros((N, 2)), np.zeros((N, 2))
-    result = nmpc.solve(x0, np.zeros(2), ref_pos, ref_vel, np.array([[0.0, 0.0]]),
-                        np.array([1.0]))
+    problem = fixed_problem()
+    result = nmpc.solve(*problem)
     assert not result.success
     assert result.fallback == 'brake'
-    np.testing.assert_allclose(result.u, np.clip(-x0[2:] / 0.1, -A_MAX, A_MAX))
+    np.testing.assert_allclose(result.u, np.clip(-problem[0][2:] / 0.1, -A_MAX, A_MAX))
     assert np.all(np.isfinite(result.u_plan)) and np.all(np.abs(result.u_plan) <= A_MAX)
     assert np.all(np.isfinite(result.x_plan))
+
+
+@pytest.mark.parametrize('solver, rti', [('sqp_qpoases', True), ('sqp_hpipm', True),
+                                         ('sqp_qpoases', False), ('ipopt', False)])
+def test_absurd_start_never_gives_nan_or_out_of_box(solver, rti):
+    nmpc = NmpcSolver(NmpcConfig(solver=solver, rti=rti, max_iter=20), 2)
+    # 1e9 m away at 1e4 m/s, inside an obstacle, with a reference at rest at the origin
+    x0 = np.array([1e9, -1e9, 1e4, -3e3])
+    centers = np.array([[1e9, -1e9], [0.0, 0.0]])
+    for _ in range(3):
+        result = nmpc.solve(x0, np.array([5.0, -5.0]), np.zeros((N, 2)), np.zeros((N, 2)),
+                            centers, np.array([10.0, 1.0]))
+        assert np.all(np.isfinite(result.u)) and np.all(np.abs(result.u) <= A_MAX)
+        assert np.all(np.isfinite(result.u_plan)) and np.all(np.abs(result.u_plan) <= A_MAX)
+        assert result.fallback in ('', 'shifted_plan', 'brake')
 
 
 def test_fallback_uses_the_shifted_plan_then_brakes_on_garbage_output():

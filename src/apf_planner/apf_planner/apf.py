@@ -69,6 +69,8 @@ import networkx as nx
 import numpy as np
 
 from debris_core.dynamics import SUPPORTED_DIMS
+from debris_core.geometry import path_clearance as _clearance
+from debris_core.geometry import segment_gaps as _segment_gaps
 
 ESCAPE_MODES = ('none', 'graph')
 SAFE_STEP_FRACTION = 0.5  # a plan_leg step is at most this fraction of the free-ball radius
@@ -637,18 +639,6 @@ def _graph_route(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
 
 # ---------------------------------------------------------------- internals: geometry
 
-def _segment_gaps(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
-                  radii: np.ndarray) -> np.ndarray:
-    """Distance from segments a-b (shape (..., dim)) to sphere surfaces, shape (..., n)."""
-    ab = b - a
-    denom = np.sum(ab * ab, axis=-1)[..., None]  # (..., 1)
-    ac = centers - a[..., None, :]  # (..., n, dim)
-    t = np.sum(ac * ab[..., None, :], axis=-1) / np.where(denom > 0.0, denom, 1.0)
-    t = np.clip(np.where(denom > 0.0, t, 0.0), 0.0, 1.0)
-    closest = a[..., None, :] + t[..., None] * ab[..., None, :]
-    return np.linalg.norm(closest - centers, axis=-1) - radii
-
-
 def _pairs_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
                  radii: np.ndarray) -> np.ndarray:
     """Whether each segment a[p]-b[p] (shape (P, dim)) clears every sphere, shape (P,).
@@ -672,19 +662,6 @@ def _segment_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
     if centers.shape[0] == 0:
         return True
     return bool(np.min(_segment_gaps(a, b, centers, radii)) > 0.0)
-
-
-def _clearance(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
-    if centers.shape[0] == 0:
-        return math.inf
-    if len(path) == 1:
-        return float(np.min(np.linalg.norm(centers - path[0], axis=1) - radii))
-    best = math.inf
-    for lo in range(0, len(path) - 1, PAIR_CHUNK):
-        hi = min(lo + PAIR_CHUNK, len(path) - 1)
-        gaps = _segment_gaps(path[lo:hi], path[lo + 1:hi + 1], centers, radii)
-        best = min(best, float(np.min(gaps)))
-    return best
 
 
 # ---------------------------------------------------------------- internals: validation

@@ -29,37 +29,28 @@ from collections import deque
 import datetime
 import functools
 import importlib
-import signal
 import sys
-import threading
 import time
-import _thread
 
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterException)
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
-from rclpy.signals import SignalHandlerOptions
 
+from debris_core.ros.runner import run_node
 from debris_mission.bag import (BagWriter, BagWriterConfig, COMPRESSIONS,
                                 DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES,
                                 QosProfileRecord, normalize_type_name)
 
 NODE_NAME = 'recorder'
-EXIT_CONFIG_ERROR = 2
 RECORD_QUEUE_DEPTH = 1000    # messages kept per subscription while the executor is busy
 DEDUPE_WINDOW = 256          # latest messages per topic remembered to drop re-deliveries
 DRAIN_TIMEOUT_S = 2.0        # s, wall: at most this long to take pending messages at stop
 DRAIN_POLL_S = 0.05          # s, wall: no message for this long = nothing pending
 STRING_ARRAY = Parameter.Type.STRING_ARRAY  # declared without a default: none excluded
-USER_ERRORS = (ValueError, ParameterException, InvalidParameterTypeException,
-               InvalidParameterValueException)
 
 # The mission graph's topic contract (README): recorded from the start.
 DEFAULT_TOPICS = [
@@ -193,7 +184,6 @@ class RecorderNode(Node):
         self.bag = BagWriter(self.output_dir, config)
         self._topics: dict[str, _Subscribed] = {}
         self._skipped: set[str] = set()
-        self._stop_gc = self.create_guard_condition(self._on_stop)
         for topic, type_name in always:
             self._start_topic(topic, type_name)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -222,13 +212,6 @@ class RecorderNode(Node):
         return [(n, t) for n, t in always if n not in self.exclude]
 
     # --- stopping --------------------------------------------------------------------------
-
-    def request_stop(self) -> None:
-        """Ask the executor to stop at the next callback boundary (signal-safe)."""
-        self._stop_gc.trigger()
-
-    def _on_stop(self) -> None:
-        raise KeyboardInterrupt
 
     def drain(self) -> None:
         """Write the messages already received by the middleware (call after spinning)."""
@@ -323,72 +306,18 @@ class RecorderNode(Node):
         self.bag.write(topic, data, log_ns, publish_ns, sequence)
 
 
-class _SignalStop:
-    """SIGINT/SIGTERM: stop the recorder cleanly once; a second signal interrupts at once.
-
-    The signals are blocked in every thread and taken by a helper thread with ``sigwait``,
-    which wakes the executor through the node's guard condition: the node stops between
-    two callbacks (never inside a write) while the rclpy context is still valid, so the
-    messages the middleware already holds can still be taken and written.
-    """
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._node: RecorderNode | None = None
-        self._lock = threading.Lock()
-
-    def install(self) -> None:
-        """Block the signals (inherited by threads created later) and start the waiter."""
-        signal.pthread_sigmask(signal.SIG_BLOCK, self.SIGNALS)
-        threading.Thread(target=self._wait, name='recorder-signals', daemon=True).start()
-
-    def attach(self, node: RecorderNode) -> bool:
-        """Register the node to stop; return False if a stop was already requested."""
-        with self._lock:
-            self._node = node
-            return not self.requested
-
-    def _wait(self) -> None:
-        while True:
-            signal.sigwait(self.SIGNALS)
-            with self._lock:
-                again, self.requested = self.requested, True
-                node = self._node
-            if again:
-                _thread.interrupt_main()
-            elif node is not None:
-                node.request_stop()
+def _finish(node: RecorderNode) -> None:
+    """After spinning: write what the middleware still holds, then finalize the bag."""
+    try:
+        if rclpy.ok():
+            node.drain()
+    finally:
+        node.close_bag()
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the recorder until SIGINT/SIGTERM, then drain and finalize the bag."""
-    stop = _SignalStop()
-    stop.install()  # before rclpy.init, so the middleware's threads inherit the signal mask
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    try:
-        try:
-            node = RecorderNode()
-        except USER_ERRORS as exc:
-            print(f'{NODE_NAME}: error: {exc}', file=sys.stderr, flush=True)
-            return EXIT_CONFIG_ERROR
-        if stop.attach(node):
-            rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            try:
-                if rclpy.ok():
-                    node.drain()
-            except (KeyboardInterrupt, ExternalShutdownException):
-                pass
-            node.close_bag()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(RecorderNode, NODE_NAME, args, on_exit=_finish)
 
 
 if __name__ == '__main__':

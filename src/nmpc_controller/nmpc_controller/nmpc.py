@@ -27,13 +27,22 @@ the model here):
   the controls), leaving ``N (dim + 1)`` variables solved by the dense active-set QP solver
   qpOASES, which CasADi hot-starts from the previous control period's active set.
 
-The SQP variants use CasADi's ``sqpmethod`` with a Gauss-Newton Hessian: the cost Hessian,
-constant and positive definite. The keep-out curvature is left out, so every QP is convex and
-each linearised keep-out is the tangent half-plane of its circle (sequential convex
-programming). ``ipopt`` solves the structured NLP with its exact Hessian and is the
+The SQP variants use a Gauss-Newton Hessian: the cost Hessian, constant and positive
+definite. The keep-out curvature is left out, so every QP is convex and each linearised
+keep-out is the tangent half-plane of its circle (sequential convex programming; a plan with
+zero slack is therefore collision-free even after a single step). By default (``rti``) one
+full SQP step is taken per control period (real-time iteration), built as one CasADi
+function (linearisation + QP); with ``rti=False`` CasADi's ``sqpmethod`` iterates to
+convergence. ``ipopt`` solves the structured NLP with its exact Hessian and is the
 reference. Every solver is called through a CasADi ``FunctionBuffer`` bound once to
-persistent numpy arrays (converting numpy arrays to CasADi matrices costs tens of
-microseconds per argument otherwise).
+persistent numpy arrays: converting numpy arrays to CasADi matrices costs tens of
+microseconds per argument, more than the rest of the Python side of a step.
+
+Why condensed + qpOASES is the default: with the CasADi 3.8.2 wheels on the project's
+2-core machine, one HPIPM QP of the structured problem (N = 20, 8 keep-out rows per stage)
+takes about 0.5-0.7 ms (its bundled BLASFEO is the generic, non-vectorised build), the
+hot-started dense qpOASES QP of the condensed problem about 0.2 ms; ``bench/nmpc_bench.py``
+measures all variants side by side.
 """
 from __future__ import annotations
 
@@ -93,9 +102,9 @@ class NmpcConfig:
     solver: str = 'sqp_qpoases'
     """One of SOLVERS: 'sqp_qpoases' (default, fastest here), 'sqp_hpipm', 'ipopt', 'fatrop'."""
     max_iter: int = 50
-    """Iteration limit of the solver (SQP iterations, or IPOPT / FATROP iterations)."""
+    """Iteration limit of the converged solvers (SQP, IPOPT or FATROP iterations; not RTI)."""
     tol: float = 1e-6
-    """Convergence tolerance on primal and dual infeasibility (all solvers)."""
+    """Convergence tolerance on primal and dual infeasibility (converged solvers, not RTI)."""
     rti: bool = True
     """Real-time iteration: one full Gauss-Newton SQP step per call (SQP solvers; the
     interior-point solvers 'ipopt' and 'fatrop' always iterate to convergence).
@@ -108,7 +117,8 @@ class NmpcConfig:
     hpipm_mode: str = 'balance'
     """HPIPM preset for 'sqp_hpipm': 'speed_abs', 'speed', 'balance' or 'robust'."""
     solver_options: dict = field(default_factory=dict)
-    """Extra options merged into the CasADi solver options (advanced)."""
+    """Extra CasADi options (advanced): merged into the nlpsol options, or with RTI into
+    the QP solver's options. Not a ROS parameter."""
 
     def __post_init__(self) -> None:
         """Check every field; raise ``ValueError`` naming the field and the rule."""

@@ -10,6 +10,21 @@ so the odometry-to-command latency is the solve time, not a timer phase), at mos
 ``control_period_s`` of odometry time. With ``sync_with_planner`` the step for an odometry
 sample waits until the planner's status for that same sample (and the path it names) has
 arrived, which makes lockstep runs repeatable; ``sync_timeout_s`` (wall) bounds the wait.
+
+Faults it survives (each counted, logged and reported on ``/nmpc/status`` and ``/diagnostics``):
+
+* odometry older than ``odom_timeout_s`` (wall): brake within the bounds on the state dead
+  reckoned from the last sample (double integrator over the outage), then hold zero thrust;
+  the NMPC resumes on the first fresh sample;
+* NaN/Inf or absurd odometry (``max_position_m``, ``max_speed_mps``): rejected, last good
+  state kept; no command is ever computed from it and no NaN is ever published;
+* odometry time going backwards (a simulator reset): warm start and progress are dropped;
+* a path entering an obstacle: rejected, the previous leg is kept;
+* solver failure: the solver's fallback (shifted previous plan, else braking);
+* losing the planner: after ``sync_timeout_s`` the NMPC keeps tracking the last leg, whose
+  reference ends at rest on its goal;
+* a restart of this node: the path, obstacles and mission status are latched topics, so a
+  new process picks the mission up from them and the next odometry sample.
 """
 from __future__ import annotations
 
@@ -22,13 +37,19 @@ import numpy as np
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
+from debris_core.dynamics import DiscreteModel, double_integrator
+from debris_core.geometry import path_clearance
 from debris_core.ros import contract, convert
-from debris_core.ros.params import declare_config
+from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
+from rclpy.clock import Clock, ClockType
 from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
 from nmpc_controller.reference import PathReference
 
 STATUS_NAME = 'nmpc'
+DIAGNOSTIC_NAME = 'nmpc_controller: control'
+DIAGNOSTICS_PERIOD_S = 1.0  # s, wall
+STOPPED_SPEED_MPS = 1e-3    # m/s, dead-reckoned speed below which braking ends
 TERMINAL_STATES = (contract.STATE_COMPLETE, contract.STATE_FAILED)
 
 
@@ -44,9 +65,15 @@ class NmpcNode(Node):
         self.sync_with_planner = self.declare_parameter('sync_with_planner', True).value
         self.sync_timeout = self.declare_parameter('sync_timeout_s', 1.0).value
         self.odom_reliability = self.declare_parameter('odom_reliability', 'reliable').value
+        self.odom_timeout = self.declare_parameter('odom_timeout_s', 0.5).value
+        self.max_position = self.declare_parameter('max_position_m', 1.0e5).value
+        self.max_speed = self.declare_parameter('max_speed_mps', 100.0).value
         self.config = declare_config(self, 'nmpc', NmpcConfig)
+        reject_unknown_parameters(self)
         self._validate()
         self.solver = NmpcSolver(self.config, self.dim)
+        self.dead_reckoning = DiscreteModel(double_integrator(self.dim), self.config.dt)
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.odom: tuple[int, np.ndarray, float] | None = None  # stamp ns, state, wall s
         self.path: tuple[int, np.ndarray] | None = None         # stamp ns, points (m, map)
@@ -58,13 +85,18 @@ class NmpcNode(Node):
         self.last_cmd_stamp = None
         self.u_prev = np.zeros(self.dim)                        # m/s^2
         self.wait_started: float | None = None
-        self.steps = 0
-        self.fallbacks = 0
+        self.pending = False                                    # odometry not yet handled
+        self.stale_state: np.ndarray | None = None              # dead-reckoned while stale
+        self.counters = {'steps': 0, 'fallbacks': 0, 'overruns': 0, 'rejected_odom': 0,
+                         'rejected_paths': 0, 'time_resets': 0, 'stale_periods': 0,
+                         'sync_timeouts': 0}
 
         self.cmd_pub = self.create_publisher(AccelStamped, contract.ACCEL_CMD_TOPIC,
                                              contract.STREAM_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, contract.NMPC_STATUS_TOPIC,
                                                 contract.STREAM_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
+                                              contract.STREAM_QOS)
         odom_qos = (contract.STREAM_QOS if self.odom_reliability == 'reliable'
                     else contract.SENSOR_QOS)
         self.create_subscription(Odometry, contract.ODOM_TOPIC, self._on_odom, odom_qos)
@@ -74,6 +106,9 @@ class NmpcNode(Node):
         self.create_subscription(DiagnosticArray, contract.MISSION_STATUS_TOPIC,
                                  self._on_mission_status, contract.LATCHED_QOS)
         self.work_gc = self.create_guard_condition(self._control_step)
+        self.watchdog = self.create_timer(self.config.dt, self._watchdog, clock=self.wall)
+        self.diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics,
+                                            clock=self.wall)
         self.get_logger().info(
             f'NMPC {self.config.solver}, N = {self.config.horizon}, dt = {self.config.dt} s, '
             f'|a_i| <= {self.config.a_max} m/s^2, K = {self.config.max_obstacles} obstacles')
@@ -81,7 +116,8 @@ class NmpcNode(Node):
     def _validate(self) -> None:
         if self.dim not in (2, 3):
             raise ValueError(f'parameter dim: must be 2 or 3, got {self.dim}')
-        for name in ('v_cruise', 'a_ref', 'sync_timeout'):
+        for name in ('v_cruise', 'a_ref', 'sync_timeout', 'odom_timeout', 'max_position',
+                     'max_speed'):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
                 raise ValueError(f'parameter {name}: must be a finite number > 0')
@@ -92,11 +128,26 @@ class NmpcNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         wall = time.perf_counter()
         try:
-            x = convert.state_from_odom(msg, self.dim)
+            x = convert.check_state_limits(convert.state_from_odom(msg, self.dim), self.dim,
+                                           self.max_position, self.max_speed)
         except ValueError as exc:
+            self.counters['rejected_odom'] += 1
             self.get_logger().warn(f'rejected odometry: {exc}', throttle_duration_sec=1.0)
             return
-        self.odom = (convert.time_ns(msg.header.stamp), x, wall)
+        stamp_ns = convert.time_ns(msg.header.stamp)
+        if self.odom is not None and stamp_ns < self.odom[0]:
+            self.counters['time_resets'] += 1
+            self.get_logger().warn(f'odometry time went backwards ({self.odom[0] * 1e-9:.3f} s '
+                                   f'-> {stamp_ns * 1e-9:.3f} s): controller state reset')
+            self.solver.reset()
+            self.last_cmd_stamp = None
+            self.u_prev = np.zeros(self.dim)
+            self.reference_stamp = -1
+        if self.stale_state is not None:
+            self.get_logger().info('fresh odometry: NMPC resumes')
+            self.stale_state = None
+        self.odom = (stamp_ns, x, wall)
+        self.pending = True
         self.wait_started = None
         self.work_gc.trigger()
 
@@ -107,7 +158,14 @@ class NmpcNode(Node):
             self.get_logger().error(f'rejected path: {exc}')
             return
         if len(points) == 0:
+            self.counters['rejected_paths'] += 1
             self.get_logger().error('rejected path: no poses')
+            return
+        clearance = path_clearance(points, self.centers, self.radii)
+        if clearance < 0.0:
+            self.counters['rejected_paths'] += 1
+            self.get_logger().error(f'rejected path: it enters an obstacle (clearance '
+                                    f'{clearance:.3f} m); keeping the previous leg')
             return
         self.path = (convert.time_ns(msg.header.stamp), points)
         self.work_gc.trigger()
@@ -126,15 +184,17 @@ class NmpcNode(Node):
 
     # -- work ------------------------------------------------------------------------------
     def _control_step(self) -> None:
-        if self.odom is None:
+        if self.odom is None or not self.pending:
             return
         stamp_ns, x, wall_in = self.odom
         if self.last_cmd_stamp is not None:
             due_ns = self.last_cmd_stamp + int(0.999 * self.config.dt * 1e9)
             if stamp_ns < due_ns:
+                self.pending = False
                 return  # already answered this control period (faster odometry than control)
         if not self._inputs_ready(stamp_ns):
             return
+        self.pending = False
         if self.path is None:
             return  # no leg yet: nothing to track, the simulator waits for the first command
         if self.path[0] != self.reference_stamp:
@@ -148,11 +208,18 @@ class NmpcNode(Node):
                                                self.frame_id))
         latency_ms = (time.perf_counter() - wall_in) * 1e3
         self.last_cmd_stamp = stamp_ns
-        self.steps += 1
+        self.counters['steps'] += 1
+        if result.solve_time_s > self.config.dt:
+            self.counters['overruns'] += 1
+            self.get_logger().warn(f'overrun: solve took {result.solve_time_s * 1e3:.1f} ms, '
+                                   f'control period {self.config.dt * 1e3:.0f} ms '
+                                   f'({self.counters["overruns"]} overruns)',
+                                   throttle_duration_sec=1.0)
         if result.fallback:
-            self.fallbacks += 1
+            self.counters['fallbacks'] += 1
             self.get_logger().warn(f'solver {result.status}: fallback {result.fallback} '
-                                   f'({self.fallbacks} of {self.steps} steps)',
+                                   f'({self.counters["fallbacks"]} of '
+                                   f'{self.counters["steps"]} steps)',
                                    throttle_duration_sec=1.0)
         level = DiagnosticStatus.WARN if result.fallback else DiagnosticStatus.OK
         values = {
@@ -183,11 +250,52 @@ class NmpcNode(Node):
             self.wait_started = now
             return False
         if now - self.wait_started > self.sync_timeout:
+            self.counters['sync_timeouts'] += 1
             self.get_logger().warn(f'no planner status for t = {stamp_ns * 1e-9:.3f} s within '
                                    f'{self.sync_timeout} s: using the latest path',
                                    throttle_duration_sec=2.0)
             return True
         return False
+
+    def _watchdog(self) -> None:
+        """Wall-clock checks: a pending planner sync, and odometry that stopped coming."""
+        if self.odom is None:
+            return
+        _, x, wall_in = self.odom
+        if self.pending:
+            self.work_gc.trigger()  # waiting for the planner: re-evaluate the sync time-out
+            return
+        if time.perf_counter() - wall_in < self.odom_timeout:
+            return
+        if self.stale_state is None:
+            self.get_logger().error(f'odometry stale for more than {self.odom_timeout} s: '
+                                    f'braking on dead reckoning')
+            self.stale_state = x.copy()
+        self.counters['stale_periods'] += 1
+        v = self.stale_state[self.dim:]
+        if np.linalg.norm(v) > STOPPED_SPEED_MPS:
+            u = np.clip(-v / self.config.dt, -self.config.a_max, self.config.a_max)
+        else:
+            u = np.zeros(self.dim)
+        self.stale_state = self.dead_reckoning.step(self.stale_state, u)
+        self.u_prev = u
+        stamp = self.get_clock().now().to_msg()
+        self.cmd_pub.publish(convert.accel_msg(u, stamp, self.frame_id))
+        values = {'solve_ms': 0.0, 'latency_ms': 0.0, 'iterations': 0,
+                  'solver_status': 'odom_stale', 'fallback': 'odom_stale', 'max_slack_m': 0.0}
+        self.status_pub.publish(convert.diagnostic_msg(STATUS_NAME, DiagnosticStatus.ERROR,
+                                                       'odometry stale', values, stamp))
+
+    def _publish_diagnostics(self) -> None:
+        stale = self.stale_state is not None
+        level = DiagnosticStatus.ERROR if stale else (
+            DiagnosticStatus.WARN if self.counters['fallbacks'] or self.counters['overruns']
+            else DiagnosticStatus.OK)
+        message = 'odometry stale: braking' if stale else (
+            'waiting for a path' if self.path is None else 'tracking')
+        self.diag_pub.publish(convert.diagnostic_msg(
+            DIAGNOSTIC_NAME, level, message, dict(self.counters),
+            self.get_clock().now().to_msg()))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -38,3 +38,4 @@ STATE_PLANNING = 'PLANNING'
 STATE_EXECUTING = 'EXECUTING'
 STATE_COMPLETE = 'COMPLETE'
 STATE_FAILED = 'FAILED'
+DIAGNOSTICS_TOPIC = '/diagnostics'     # diagnostic_msgs/DiagnosticArray, ROS convention, 1 Hz

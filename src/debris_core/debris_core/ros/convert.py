@@ -68,6 +68,20 @@ def state_from_odom(msg: Odometry, dim: int) -> np.ndarray:
     return _finite(x, 'odometry')
 
 
+def check_state_limits(x: np.ndarray, dim: int, max_position_m: float,
+                       max_speed_mps: float) -> np.ndarray:
+    """Reject an absurd state (a navigation-filter glitch): ``ValueError`` naming the limit."""
+    p_norm = float(np.linalg.norm(x[:dim]))
+    v_norm = float(np.linalg.norm(x[dim:2 * dim]))
+    if p_norm > max_position_m:
+        raise ValueError(f'odometry |position| {p_norm:.3g} m exceeds max_position_m '
+                         f'{max_position_m:g}')
+    if v_norm > max_speed_mps:
+        raise ValueError(f'odometry speed {v_norm:.3g} m/s exceeds max_speed_mps '
+                         f'{max_speed_mps:g}')
+    return x
+
+
 def accel_msg(u: np.ndarray, stamp: Time, frame_id: str) -> AccelStamped:
     """Build an AccelStamped command (m/s^2, ``frame_id``) from a finite vector."""
     u = _finite(np.asarray(u, dtype=float), 'acceleration command')

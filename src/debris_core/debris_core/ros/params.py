@@ -36,3 +36,17 @@ def declare_config(node: Node, prefix: str, cls: Type[T]) -> T:
         return cls(**values)
     except ValueError as exc:
         raise ValueError(f'parameters {prefix}.*: {exc}') from None
+
+
+def reject_unknown_parameters(node: Node) -> None:
+    """Raise ``ValueError`` if a parameter file or ``-p`` set a parameter the node never declared.
+
+    rclpy silently ignores overrides of undeclared parameters, so a typo in a YAML file
+    (``a_maxx: 0.3``) would fly with the default. The overrides are read from rclpy's node
+    (``_parameter_overrides``: there is no public accessor in Jazzy).
+    """
+    overrides = getattr(node, '_parameter_overrides', {})
+    unknown = sorted(set(overrides) - set(node._parameters))
+    if unknown:
+        raise ValueError(f'parameter {unknown[0]}: unknown to node {node.get_name()!r} '
+                         f'(typo? declared: {", ".join(sorted(node._parameters))})')

@@ -3,10 +3,20 @@
 A node constructor raises ``ValueError`` (or rclpy's parameter exceptions) for a user mistake:
 a bad parameter or world file. That is reported as one line on stderr and exit status 2,
 never as a traceback; the process exits 0 after a normal shutdown (SIGINT, SIGTERM).
+
+Signals: rclpy's own handlers shut the context down from inside the signal handler, which can
+abort a message take half-way (``RuntimeError`` from the middleware) and leaves no chance to
+finish work. Here SIGINT and SIGTERM are blocked in every thread and taken by a helper thread
+(``sigwait``) that wakes the executor through a guard condition: the node stops between two
+callbacks while the context is still valid, ``on_exit`` runs, then rclpy shuts down. A
+second signal interrupts at once.
 """
 from __future__ import annotations
 
+import _thread
+import signal
 import sys
+import threading
 from typing import Callable
 
 import rclpy
@@ -14,17 +24,56 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterException)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 EXIT_CONFIG_ERROR = 2
 USER_ERRORS = (ValueError, ParameterException, InvalidParameterTypeException,
                InvalidParameterValueException)
 
 
-def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
-    """Initialise rclpy, build the node with ``factory`` and spin it until shutdown."""
-    # rclpy's default signal handlers turn SIGINT and SIGTERM into a context shutdown, which
-    # ends spin() with ExternalShutdownException (KeyboardInterrupt for SIGINT).
-    rclpy.init(args=args)
+class SignalStop:
+    """Turns the first SIGINT/SIGTERM into a clean stop of the executor (see module doc)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._trigger: Callable[[], None] | None = None
+        self._lock = threading.Lock()
+
+    def install(self) -> None:
+        """Block the signals (inherited by threads created later) and start the waiter."""
+        signal.pthread_sigmask(signal.SIG_BLOCK, self.SIGNALS)
+        threading.Thread(target=self._wait, name='signal-stop', daemon=True).start()
+
+    def attach(self, trigger: Callable[[], None]) -> bool:
+        """Register what wakes the executor; False if a stop was already requested."""
+        with self._lock:
+            self._trigger = trigger
+            return not self.requested
+
+    def _wait(self) -> None:
+        while True:
+            signal.sigwait(self.SIGNALS)
+            with self._lock:
+                again, self.requested = self.requested, True
+                trigger = self._trigger
+            if again or trigger is None:
+                _thread.interrupt_main()
+            else:
+                trigger()
+
+
+def _raise_interrupt() -> None:
+    raise KeyboardInterrupt
+
+
+def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None,
+             on_exit: Callable[[Node], None] | None = None) -> int:
+    """Initialise rclpy, build the node with ``factory`` and spin it until a signal."""
+    stop = SignalStop()
+    stop.install()  # before rclpy.init, so the middleware's threads inherit the signal mask
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         try:
@@ -32,11 +81,18 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         except USER_ERRORS as exc:
             print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
-        rclpy.spin(node)
+        wake = node.create_guard_condition(_raise_interrupt)
+        if stop.attach(wake.trigger):
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
+            if on_exit is not None:
+                try:
+                    on_exit(node)
+                except (KeyboardInterrupt, ExternalShutdownException):
+                    pass
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -1,0 +1,34 @@
+"""Geometry shared by the planner, the controller and the metrics: paths against spheres."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+PAIR_CHUNK = 4096  # segments per vectorised batch (bounds memory for long paths)
+
+
+def segment_gaps(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
+                 radii: np.ndarray) -> np.ndarray:
+    """Distance from segments a-b (shape (..., dim)) to sphere surfaces, shape (..., n)."""
+    ab = b - a
+    denom = np.sum(ab * ab, axis=-1)[..., None]  # (..., 1)
+    ac = centers - a[..., None, :]  # (..., n, dim)
+    t = np.sum(ac * ab[..., None, :], axis=-1) / np.where(denom > 0.0, denom, 1.0)
+    t = np.clip(np.where(denom > 0.0, t, 0.0), 0.0, 1.0)
+    closest = a[..., None, :] + t[..., None] * ab[..., None, :]
+    return np.linalg.norm(closest - centers, axis=-1) - radii
+
+
+def path_clearance(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
+    """Smallest distance (m) from any segment of ``path`` to any sphere surface (< 0: inside)."""
+    if centers.shape[0] == 0:
+        return math.inf
+    if len(path) == 1:
+        return float(np.min(np.linalg.norm(centers - path[0], axis=1) - radii))
+    best = math.inf
+    for lo in range(0, len(path) - 1, PAIR_CHUNK):
+        hi = min(lo + PAIR_CHUNK, len(path) - 1)
+        gaps = segment_gaps(path[lo:hi], path[lo + 1:hi + 1], centers, radii)
+        best = min(best, float(np.min(gaps)))
+    return best
