@@ -8,6 +8,8 @@ lockstep runs).
 A target counts as visited when the chaser is within ``capture_radius_m`` of it with a speed
 below ``capture_speed_mps``; the next leg is then planned from the chaser's measured state. A
 leg that cannot be planned is reported (status FAILED, log) and no path is published.
+NaN/Inf or absurd odometry is rejected (the last good sample is kept); odometry time going
+backwards (a simulator reset) makes the planner re-plan the current leg from the new state.
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ from geometry_msgs.msg import PoseArray
 
 from apf_planner.apf import ApfConfig, path_is_clear, plan_leg
 from debris_core.ros import contract, convert
-from debris_core.ros.params import declare_config
+from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
 
 STATUS_NAME = 'mission'
@@ -35,7 +37,10 @@ class PlannerNode(Node):
         self.capture_radius = self.declare_parameter('capture_radius_m', 0.1).value
         self.capture_speed = self.declare_parameter('capture_speed_mps', 0.05).value
         self.odom_reliability = self.declare_parameter('odom_reliability', 'reliable').value
+        self.max_position = self.declare_parameter('max_position_m', 1.0e5).value
+        self.max_speed = self.declare_parameter('max_speed_mps', 100.0).value
         self.apf = declare_config(self, 'apf', ApfConfig)
+        reject_unknown_parameters(self)
         self._validate()
 
         self.tour: np.ndarray | None = None        # (n_legs + 1, dim), m, map frame
@@ -70,6 +75,9 @@ class PlannerNode(Node):
             raise ValueError('parameter capture_speed_mps: must be a finite number > 0')
         if self.odom_reliability not in ('reliable', 'best_effort'):
             raise ValueError("parameter odom_reliability: must be 'reliable' or 'best_effort'")
+        for name in ('max_position', 'max_speed'):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f'parameter {name}: must be a finite number > 0')
 
     # -- subscriptions: convert and store ------------------------------------------------
     def _on_targets(self, msg: PoseArray) -> None:
@@ -100,12 +108,18 @@ class PlannerNode(Node):
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            x = convert.state_from_odom(msg, self.dim)
+            x = convert.check_state_limits(convert.state_from_odom(msg, self.dim), self.dim,
+                                           self.max_position, self.max_speed)
         except ValueError as exc:
             self.rejected_odom += 1
             self.get_logger().warn(f'rejected odometry: {exc}', throttle_duration_sec=1.0)
             return
-        self.odom = (convert.time_ns(msg.header.stamp), x)
+        stamp_ns = convert.time_ns(msg.header.stamp)
+        if self.odom is not None and stamp_ns < self.odom[0] and self.leg_stamp_ns >= 0:
+            self.get_logger().warn(f'odometry time went backwards ({self.odom[0] * 1e-9:.3f} s '
+                                   f'-> {stamp_ns * 1e-9:.3f} s): re-planning the current leg')
+            self.leg_stamp_ns = -1
+        self.odom = (stamp_ns, x)
         self.work_gc.trigger()
 
     # -- work ------------------------------------------------------------------------------

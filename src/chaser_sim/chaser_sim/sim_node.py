@@ -26,6 +26,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from chaser_sim.simulator import ChaserSimulator, NS_PER_S
 from debris_core.dynamics import make_model
 from debris_core.ros import contract, convert
+from debris_core.ros.params import reject_unknown_parameters
 from debris_core.ros.runner import run_node
 
 MODES = ('lockstep', 'realtime')
@@ -51,6 +52,7 @@ class SimNode(Node):
         self.max_sim_time = self.declare_parameter('max_sim_time_s', 0.0).value
         self.frame_id = self.declare_parameter('frame_id', 'map').value
         self.child_frame_id = self.declare_parameter('child_frame_id', 'chaser').value
+        reject_unknown_parameters(self)
         self._validate()
         x0 = np.concatenate([np.asarray(self.initial_position, dtype=float),
                              np.asarray(self.initial_velocity, dtype=float)])

@@ -11,6 +11,7 @@ import numpy as np
 from rclpy.node import Node
 
 from debris_core.ros import contract, convert
+from debris_core.ros.params import reject_unknown_parameters
 from debris_core.ros.runner import run_node
 from debris_core.world import load_world
 from debris_queue.ordering import mission_sequence, ORDERING_METHODS
@@ -26,6 +27,7 @@ class QueueNode(Node):
         self.world_file = self.declare_parameter('world_file', '').value
         self.ordering = self.declare_parameter('ordering', 'polygon').value
         self.dim = self.declare_parameter('dim', 2).value
+        reject_unknown_parameters(self)
         if not self.world_file:
             raise ValueError('parameter world_file: required (path of the world YAML)')
         if self.ordering not in ORDERING_METHODS:

@@ -1,0 +1,206 @@
+"""Node-level tests of the planner, NMPC and queue nodes (in-process, real DDS)."""
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped, PoseArray
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from visualization_msgs.msg import MarkerArray
+
+from apf_planner.planner_node import PlannerNode
+from debris_core.geometry import path_clearance
+from debris_core.ros import contract, convert
+from debris_queue.queue_node import QueueNode
+from nmpc_controller.nmpc_node import NmpcNode
+
+DEADLINE_S = 30.0
+CENTERS = np.array([[1.5, 0.1]])
+RADII = np.array([0.4])
+TOUR = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 0.0]])
+
+
+@pytest.fixture(autouse=True)
+def ros_context():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+class Harness:
+    """A test node playing the rest of the graph: publishes inputs, records outputs."""
+
+    def __init__(self, *nodes):
+        self.node = rclpy.create_node('harness')
+        self.ex = SingleThreadedExecutor()
+        for n in (self.node, *nodes):
+            self.ex.add_node(n)
+        self.nodes = nodes
+        self.got = {'path': [], 'status': [], 'cmd': [], 'nmpc': [], 'targets': []}
+        pub = self.node.create_publisher
+        self.targets = pub(PoseArray, contract.TARGETS_TOPIC, contract.LATCHED_QOS)
+        self.obstacles = pub(MarkerArray, contract.OBSTACLES_TOPIC, contract.LATCHED_QOS)
+        self.odom = pub(Odometry, contract.ODOM_TOPIC, contract.STREAM_QOS)
+        self.path = pub(Path, contract.PATH_TOPIC, contract.LATCHED_QOS)
+        sub = self.node.create_subscription
+        sub(Path, contract.PATH_TOPIC, self.got['path'].append, contract.LATCHED_QOS)
+        sub(DiagnosticArray, contract.MISSION_STATUS_TOPIC, self.got['status'].append,
+            contract.LATCHED_QOS)
+        sub(AccelStamped, contract.ACCEL_CMD_TOPIC, self.got['cmd'].append, contract.STREAM_QOS)
+        sub(DiagnosticArray, contract.NMPC_STATUS_TOPIC, self.got['nmpc'].append,
+            contract.STREAM_QOS)
+        sub(PoseArray, contract.TARGETS_TOPIC, self.got['targets'].append, contract.LATCHED_QOS)
+
+    def world(self):
+        stamp = convert.time_msg(0.0)
+        self.targets.publish(convert.pose_array_msg(TOUR, stamp, 'map'))
+        self.obstacles.publish(convert.obstacle_markers_msg(CENTERS, RADII, ('X',), stamp,
+                                                            'map', 2))
+
+    def send_odom(self, t, x):
+        self.odom.publish(convert.odom_msg(np.asarray(x, float), 2, convert.time_msg(t), 'map',
+                                           'chaser'))
+
+    def spin_until(self, predicate, deadline=DEADLINE_S):
+        end = time.monotonic() + deadline
+        while time.monotonic() < end and not predicate():
+            self.ex.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    def close(self):
+        self.ex.shutdown()
+        for n in (*self.nodes, self.node):
+            n.destroy_node()
+
+
+def last_status(h):
+    return convert.diagnostic_values(h.got['status'][-1], 'mission')
+
+
+def test_planner_plans_clear_legs_and_advances_on_capture():
+    planner = PlannerNode()
+    h = Harness(planner)
+    h.world()
+    assert h.spin_until(lambda: planner.tour is not None and len(planner.radii) == 1)
+    h.send_odom(0.0, [0.0, 0.0, 0.0, 0.0])
+    assert h.spin_until(lambda: len(h.got['path']) == 1)
+    leg0 = convert.points_from_path(h.got['path'][0], 2)
+    assert path_clearance(leg0, CENTERS, RADII) > 0.0
+    np.testing.assert_allclose(leg0[-1], TOUR[1])
+    assert h.spin_until(lambda: h.got['status'] and last_status(h)['state'] == 'EXECUTING')
+    # near the target but too fast: not captured
+    h.send_odom(1.0, [2.95, 0.0, 0.5, 0.0])
+    assert h.spin_until(lambda: last_status(h)['odom_stamp'] == str(1_000_000_000))
+    assert last_status(h)['leg'] == '0' and len(h.got['path']) == 1
+    # slow inside the capture radius: target visited, leg 1 planned from the actual state
+    h.send_odom(2.0, [2.95, 0.02, 0.01, 0.0])
+    assert h.spin_until(lambda: len(h.got['path']) == 2)
+    leg1 = convert.points_from_path(h.got['path'][1], 2)
+    np.testing.assert_allclose(leg1[0], [2.95, 0.02])
+    np.testing.assert_allclose(leg1[-1], TOUR[2])
+    assert h.spin_until(lambda: last_status(h)['targets_visited'] == '1')
+    # NaN odometry is rejected, the mission state does not move
+    h.send_odom(3.0, [np.nan, 0.0, 0.0, 0.0])
+    assert h.spin_until(lambda: planner.rejected_odom == 1)
+    h.send_odom(4.0, [0.0, 0.03, 0.0, 0.0])
+    assert h.spin_until(lambda: last_status(h)['state'] == 'COMPLETE')
+    assert last_status(h)['targets_visited'] == '1' and last_status(h)['targets_total'] == '1'
+    h.close()
+
+
+def test_planner_reports_a_leg_it_cannot_plan():
+    planner = PlannerNode()
+    h = Harness(planner)
+    # the chaser starts inside an obstacle's safety margin: no leg can be planned from there
+    h.world()
+    assert h.spin_until(lambda: planner.tour is not None and len(planner.radii) == 1)
+    h.send_odom(0.0, [1.5, 0.55, 0.0, 0.0])
+    assert h.spin_until(lambda: h.got['status'] and last_status(h)['state'] == 'FAILED')
+    assert h.got['path'] == []
+    assert h.got['status'][-1].status[0].level == b'\x02'
+    h.close()
+
+
+def nmpc_node(**params):
+    base = {'sync_with_planner': False, 'odom_timeout_s': 0.3}
+    base.update(params)
+    return NmpcNode(parameter_overrides=[Parameter(k, value=v) for k, v in base.items()])
+
+
+def test_nmpc_commands_within_bounds_never_nan_and_brakes_on_stale_odometry():
+    nmpc = nmpc_node()
+    h = Harness(nmpc)
+    h.world()
+    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
+                                    'map'))
+    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    for k in range(5):
+        h.send_odom(0.1 * k, [0.0, -1.0, 0.3, 0.0])
+        assert h.spin_until(lambda: len(h.got['cmd']) == k + 1)
+    u = np.array([convert.accel_from_msg(c, 2) for c in h.got['cmd']])
+    assert np.all(np.isfinite(u)) and np.all(np.abs(u) <= 0.2 + 1e-9)
+    # NaN odometry: rejected, no command answers it
+    h.send_odom(0.5, [np.nan, -1.0, 0.3, 0.0])
+    assert h.spin_until(lambda: nmpc.counters['rejected_odom'] == 1)
+    # odometry stops: after the time-out the node brakes against the last velocity (+x)
+    n_before = len(h.got['cmd'])
+    assert h.spin_until(lambda: len(h.got['cmd']) >= n_before + 3)
+    brake = np.array([convert.accel_from_msg(c, 2) for c in h.got['cmd'][n_before:]])
+    assert np.all(np.isfinite(brake)) and brake[0, 0] < 0.0
+    assert np.all(np.abs(brake) <= 0.2 + 1e-9)
+    stale = [convert.diagnostic_values(m, 'nmpc') for m in h.got['nmpc']]
+    assert any(v['fallback'] == 'odom_stale' for v in stale)
+    # fresh odometry: the NMPC resumes tracking
+    h.send_odom(3.0, [0.5, -1.0, 0.0, 0.0])
+    assert h.spin_until(lambda: nmpc.stale_state is None
+                        and any(convert.time_ns(c.header.stamp) == 3_000_000_000
+                                for c in h.got['cmd']))
+    h.close()
+
+
+def test_nmpc_rejects_a_path_into_an_obstacle():
+    nmpc = nmpc_node()
+    h = Harness(nmpc)
+    h.world()
+    assert h.spin_until(lambda: len(nmpc.radii) == 1)
+    h.path.publish(convert.path_msg(np.array([[0.0, 0.0], [3.0, 0.0]]), convert.time_msg(0),
+                                    'map'))
+    assert h.spin_until(lambda: nmpc.counters['rejected_paths'] == 1)
+    assert nmpc.path is None
+    h.close()
+
+
+@pytest.mark.parametrize('factory, name, value, field', [
+    (nmpc_node, 'nmpc.a_maxx', 0.3, 'nmpc.a_maxx'),
+    (nmpc_node, 'nmpc.horizon', 0, 'horizon'),
+    (nmpc_node, 'v_cruise_mps', -1.0, 'v_cruise'),
+])
+def test_nmpc_bad_parameters_name_the_parameter(factory, name, value, field):
+    with pytest.raises(ValueError, match=field):
+        factory(**{name: value})
+
+
+def test_planner_and_queue_reject_unknown_and_bad_parameters(repo):
+    with pytest.raises(ValueError, match='capture_radius_mm'):
+        PlannerNode(parameter_overrides=[Parameter('capture_radius_mm', value=0.1)])
+    with pytest.raises(ValueError, match='world_file'):
+        QueueNode()
+    with pytest.raises(ValueError, match='polygon'):
+        QueueNode(parameter_overrides=[
+            Parameter('world_file', value=str(repo / 'config/default_world.yaml')),
+            Parameter('ordering', value='random')])
+
+
+def test_queue_latches_the_ordered_tour(repo):
+    queue = QueueNode(parameter_overrides=[
+        Parameter('world_file', value=str(repo / 'config/default_world.yaml'))])
+    h = Harness(queue)
+    assert h.spin_until(lambda: len(h.got['targets']) == 1)
+    tour = convert.points_from_pose_array(h.got['targets'][0], 2)
+    assert len(tour) == 8
+    np.testing.assert_allclose(tour[0], [0.0, 0.0])
+    np.testing.assert_allclose(tour[-1], [0.0, 0.0])
+    h.close()
