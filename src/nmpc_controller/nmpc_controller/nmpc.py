@@ -505,8 +505,9 @@ class NmpcSolver:
         dist2 = ((centers * centers).sum(axis=1)[:, None] + (points * points).sum(axis=1)[None, :]
                  - 2.0 * centers @ points.T)  # m^2, (M, P)
         clearance = np.sqrt(np.maximum(dist2.min(axis=1), 0.0)) - radii
-        chosen = np.argpartition(clearance, self.n_obs - 1)[:self.n_obs]
-        return chosen[np.argsort(clearance[chosen], kind='stable')]
+        # ascending indices: the slot order changes only when the selected set changes, so
+        # the warm start (and the QP solver's active set) stays meaningful
+        return np.sort(np.argpartition(clearance, self.n_obs - 1)[:self.n_obs])
 
     def _fallback(self, x0: np.ndarray) -> tuple[np.ndarray, str]:
         """Commands of the shifted previous plan while one is left, else brake in the box."""
