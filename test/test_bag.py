@@ -188,8 +188,8 @@ def test_mcap_ros2_decodes_every_message_and_counts_match_statistics(bag):
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert header.profile == 'ros2'
     assert len(decoded) == len(messages)
-    for (topic, type_name, original, _), (schema, channel, message, msg) in zip(messages,
-                                                                                 decoded):
+    pairs = zip(messages, decoded)
+    for (topic, type_name, original, _), (schema, channel, message, msg) in pairs:
         assert channel.topic == topic
         assert channel.message_encoding == 'cdr'
         assert schema.name == type_name and schema.encoding == 'ros2msg'

@@ -262,8 +262,8 @@ def test_helpers_on_small_cases():
     assert total_curvature(np.array([[0, 0], [1, 0], [1, 0], [2, 0]])) == 0.0
     assert total_curvature(np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1]])) == \
         pytest.approx(math.pi / 2)
-    assert held_delta_v(np.array([0.0, 1.0, 3.0]), np.array([[3, 4, 0], [1, 0, 0],
-                                                              [0, 2, 0]]), 4.0) == 5 + 2 + 2
+    commands = np.array([[3, 4, 0], [1, 0, 0], [0, 2, 0]])
+    assert held_delta_v(np.array([0.0, 1.0, 3.0]), commands, 4.0) == 5 + 2 + 2
     assert smoothness(np.array([[0, 0, 0], [1, 2, 0], [1, 2, 2]])) == 5 + 4
 
 

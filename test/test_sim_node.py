@@ -78,13 +78,14 @@ def test_lockstep_steps_once_per_answered_command_and_saturates():
 def test_nan_command_is_rejected_and_never_reaches_the_state():
     sim = make_sim(min_odom_subscribers=1, lockstep_timeout_s=0.2, command_timeout_s=0.1)
     helper = rclpy.create_node('commander')
-    cmd = Commander(helper, (float('nan'), 0.0))
+    commander = Commander(helper, (float('nan'), 0.0))
     ex = SingleThreadedExecutor()
     ex.add_node(sim)
     ex.add_node(helper)
     # the clock never starts: no valid command ever answered the first odometry
     assert spin_until(ex, lambda: sim.rejected >= 2)
     assert sim.sim.steps == 0 and np.all(np.isfinite(sim.sim.x))
+    assert {convert.time_ns(m.header.stamp) for m in commander.odom} == {0}
     ex.shutdown()
     sim.destroy_node()
     helper.destroy_node()

@@ -3,7 +3,7 @@
 <package format="3">
   <name>apf_planner</name>
   <version>0.1.0</version>
-  <description>Artificial potential field planner node: plans each leg between queued targets around spherical debris.</description>
+  <description>APF planner node: plans each leg between queued targets around spherical debris.</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -15,7 +15,7 @@ setup(
     zip_safe=True,
     maintainer='Debris GNC maintainers',
     maintainer_email='maintainers@debris-gnc.org',
-    description='Artificial potential field planner node: plans each leg between queued targets around spherical debris.',
+    description='APF planner node: plans each leg between queued targets around spherical debris.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['planner_node = apf_planner.planner_node:main',],

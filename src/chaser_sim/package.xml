@@ -3,7 +3,7 @@
 <package format="3">
   <name>chaser_sim</name>
   <version>0.1.0</version>
-  <description>Chaser spacecraft simulator node: integrates the shared dynamics exactly, publishes odometry and /clock.</description>
+  <description>Chaser simulator node: exact dynamics with saturation, odometry and /clock.</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>debris_core</name>
   <version>0.1.0</version>
-  <description>Shared GNC core with no ROS dependency: dynamics models (defined once for controller and simulator), world files and their validation.</description>
+  <description>Shared GNC core: dynamics (one definition for NMPC and simulator), worlds, contract.</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -15,7 +15,8 @@ setup(
     zip_safe=True,
     maintainer='Debris GNC maintainers',
     maintainer_email='maintainers@debris-gnc.org',
-    description='Shared GNC core with no ROS dependency: dynamics models (defined once for controller and simulator), world files and their validation.',
+    description=('Shared GNC core: dynamics (one definition for NMPC and simulator), worlds, '
+                 'contract.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [],

@@ -18,6 +18,13 @@ setup(
     description='Bring-up: graph launcher, rosbag2-compatible MCAP recorder, metrics and plots.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['mission = debris_mission.launcher:main', 'recorder = debris_mission.recorder_node:main', 'analyze = debris_mission.analyze:main',],
+        'console_scripts': [
+            'mission = debris_mission.launcher:main',
+            'recorder = debris_mission.recorder_node:main',
+            'analyze = debris_mission.analyze:main',
+            'repair = debris_mission.repair:main',
+            'replay = debris_mission.replay_node:main',
+            'fc_standin = debris_mission.fc_standin:main',
+        ],
     },
 )

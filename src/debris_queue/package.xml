@@ -3,7 +3,7 @@
 <package format="3">
   <name>debris_queue</name>
   <version>0.1.0</version>
-  <description>Target queue node: loads the debris world and orders the targets (paper Algorithm 1).</description>
+  <description>Target queue node: loads the debris world and orders the targets (Algorithm 1).</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 

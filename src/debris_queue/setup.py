@@ -15,7 +15,7 @@ setup(
     zip_safe=True,
     maintainer='Debris GNC maintainers',
     maintainer_email='maintainers@debris-gnc.org',
-    description='Target queue node: loads the debris world and orders the targets (paper Algorithm 1).',
+    description='Target queue node: loads the debris world and orders the targets (Algorithm 1).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['queue_node = debris_queue.queue_node:main',],

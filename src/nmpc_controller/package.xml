@@ -3,7 +3,7 @@
 <package format="3">
   <name>nmpc_controller</name>
   <version>0.1.0</version>
-  <description>Nonlinear MPC node (CasADi): tracks the planned leg under thruster saturation and keep-out constraints.</description>
+  <description>NMPC node (CasADi): tracks the leg under thruster saturation and keep-out.</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 

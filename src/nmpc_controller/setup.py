@@ -15,7 +15,7 @@ setup(
     zip_safe=True,
     maintainer='Debris GNC maintainers',
     maintainer_email='maintainers@debris-gnc.org',
-    description='Nonlinear MPC node (CasADi): tracks the planned leg under thruster saturation and keep-out constraints.',
+    description='NMPC node (CasADi): tracks the leg under thruster saturation and keep-out.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['nmpc_node = nmpc_controller.nmpc_node:main',],

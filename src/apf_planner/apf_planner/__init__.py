@@ -1,1 +1,1 @@
-"""Artificial potential field planner node: plans each leg between queued targets around spherical debris."""
+"""APF planner node: plans each leg between queued targets around spherical debris."""

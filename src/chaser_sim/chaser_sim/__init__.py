@@ -1,1 +1,1 @@
-"""Chaser spacecraft simulator node: integrates the shared dynamics exactly, publishes odometry and /clock."""
+"""Chaser simulator node: exact dynamics with saturation, odometry and /clock."""

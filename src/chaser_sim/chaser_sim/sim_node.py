@@ -40,6 +40,8 @@ class SimNode(Node):
         super().__init__('chaser_sim', **kwargs)
         self.dim = self.declare_parameter('dim', 2).value
         self.model_name = self.declare_parameter('model', 'double_integrator').value
+        # rad/s, mean motion of the reference orbit (clohessy_wiltshire; 0 = not used)
+        self.mean_motion = self.declare_parameter('mean_motion_radps', 0.0).value
         self.dt = self.declare_parameter('dt', 0.1).value
         self.a_max = self.declare_parameter('a_max', 0.2).value
         self.mode = self.declare_parameter('mode', 'lockstep').value
@@ -56,7 +58,11 @@ class SimNode(Node):
         self._validate()
         x0 = np.concatenate([np.asarray(self.initial_position, dtype=float),
                              np.asarray(self.initial_velocity, dtype=float)])
-        self.sim = ChaserSimulator(make_model(self.model_name, self.dim), self.dt, self.a_max, x0)
+        try:
+            model = make_model(self.model_name, self.dim, self.mean_motion)
+        except ValueError as exc:
+            raise ValueError(f'parameters model, mean_motion_radps: {exc}') from None
+        self.sim = ChaserSimulator(model, self.dt, self.a_max, x0)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.cmd: np.ndarray | None = None   # m/s^2, map frame, latest valid command

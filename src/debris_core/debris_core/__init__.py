@@ -1,1 +1,1 @@
-"""Shared GNC core with no ROS dependency: dynamics models (defined once for controller and simulator), world files and their validation."""
+"""Shared GNC core: dynamics (one definition for NMPC and simulator), worlds, contract."""

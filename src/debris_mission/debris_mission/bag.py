@@ -258,6 +258,75 @@ def qos_profiles_yaml(profiles: Sequence[QosProfileRecord]) -> str:
     return dump_yaml([p.to_dict() for p in profiles]).rstrip('\n')
 
 
+_RMW_POLICY_NAMES = {  # rmw enum values, as metadata versions <= 8 stored the policies
+    'history': ('system_default', 'keep_last', 'keep_all', 'unknown'),
+    'reliability': ('system_default', 'reliable', 'best_effort', 'unknown', 'best_available'),
+    'durability': ('system_default', 'transient_local', 'volatile', 'unknown',
+                   'best_available'),
+    'liveliness': ('system_default', 'automatic', 'manual_by_node', 'manual_by_topic',
+                   'unknown', 'best_available'),
+}
+
+
+def _policy_name(field: str, value: object) -> str:
+    if isinstance(value, int) and not isinstance(value, bool):
+        names = _RMW_POLICY_NAMES[field]
+        if not 0 <= value < len(names):
+            raise ValueError(f'{field} policy value {value} is not an rmw policy')
+        value = names[value]
+    if value == 'manual_by_node':   # deprecated, and not representable in version 9
+        return 'unknown'
+    return str(value)
+
+
+def _duration_ns(field: str, value: object) -> int:
+    if not isinstance(value, Mapping) or not {'sec', 'nsec'} <= set(value):
+        raise ValueError(f'{field} must be a mapping with sec and nsec')
+    try:
+        return min(int(value['sec']) * NS_PER_S + int(value['nsec']), INFINITE_DURATION_NS)
+    except (TypeError, ValueError):
+        raise ValueError(f'{field} sec and nsec must be integers') from None
+
+
+def parse_qos_profiles(text: str) -> list[QosProfileRecord]:
+    """Parse an ``offered_qos_profiles`` text (channel metadata) into profile records.
+
+    The inverse of :func:`qos_profiles_yaml`; also reads the integer policies of metadata
+    versions <= 8. ValueError with a one-line message on anything else.
+    """
+    try:
+        data = yaml.safe_load(text) if text and text.strip() else []
+    except yaml.YAMLError:
+        raise ValueError('offered_qos_profiles is not valid YAML') from None
+    if data is None:
+        data = []
+    if not isinstance(data, list):
+        raise ValueError('offered_qos_profiles must be a YAML sequence')
+    profiles = []
+    for n, entry in enumerate(data):
+        if not isinstance(entry, Mapping):
+            raise ValueError(f'offered_qos_profiles[{n}] must be a mapping')
+        try:
+            profiles.append(QosProfileRecord(
+                history=_policy_name('history', entry.get('history', 'unknown')),
+                depth=int(entry.get('depth', 0)),
+                reliability=_policy_name('reliability', entry.get('reliability', 'unknown')),
+                durability=_policy_name('durability', entry.get('durability', 'unknown')),
+                deadline_ns=_duration_ns('deadline', entry.get('deadline',
+                                                               {'sec': 0, 'nsec': 0})),
+                lifespan_ns=_duration_ns('lifespan', entry.get('lifespan',
+                                                               {'sec': 0, 'nsec': 0})),
+                liveliness=_policy_name('liveliness', entry.get('liveliness', 'unknown')),
+                liveliness_lease_duration_ns=_duration_ns(
+                    'liveliness_lease_duration',
+                    entry.get('liveliness_lease_duration', {'sec': 0, 'nsec': 0})),
+                avoid_ros_namespace_conventions=bool(
+                    entry.get('avoid_ros_namespace_conventions', False))))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f'offered_qos_profiles[{n}]: {exc}') from None
+    return profiles
+
+
 @dataclass(frozen=True)
 class BagWriterConfig:
     """How a bag is written."""
@@ -413,13 +482,26 @@ class BagWriter:
                                  sequence=int(sequence) & MAX_SEQUENCE)
         entry.count += 1
         self._total += 1
-        self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns,
-                                                                         log_time_ns)
+        self._start_ns = (log_time_ns if self._start_ns is None
+                          else min(self._start_ns, log_time_ns))
         self._end_ns = log_time_ns if self._end_ns is None else max(self._end_ns, log_time_ns)
         position = self._file.tell()
         if position != self._synced_pos:  # a chunk was just written: get it to the disk
             self._sync()
             self._synced_pos = position
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """Append an MCAP metadata record ``name`` (string to string map) to the file.
+
+        The ``rosbag2`` record is written by :meth:`close`; passing that name is an error.
+        """
+        self._check_open()
+        if not isinstance(name, str) or not name or name == MCAP_METADATA_NAME:
+            raise ValueError(f'metadata name must be a non-empty string other than '
+                             f'{MCAP_METADATA_NAME!r}, got {name!r}')
+        if not all(isinstance(k, str) and isinstance(v, str) for k, v in data.items()):
+            raise ValueError(f'metadata {name}: keys and values must be strings')
+        self._writer.add_metadata(name, dict(data))
 
     def metadata(self) -> dict:
         """Return the bag metadata (the mapping under ``rosbag2_bagfile_information``)."""

@@ -323,9 +323,18 @@ def along_track(rec: Recording) -> np.ndarray:
 
 def compute_metrics(bag_dir: str | os.PathLike, topics: TopicNames | None = None) -> dict:
     """Return the mission metrics of a recording (see the module docstring for definitions)."""
-    rec = load_recording(bag_dir, topics)
+    return metrics_from_recording(load_recording(bag_dir, topics), str(bag_dir))
+
+
+def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
+    """Return the mission metrics of a decoded :class:`Recording` (or one filled in memory).
+
+    The one implementation behind :func:`compute_metrics`; the headless mission loop
+    (``debris_mission.headless``) fills a :class:`Recording` from its arrays and calls this,
+    so the graph and the headless runs are measured by the same code.
+    """
     if len(rec.odom_t) == 0:
-        raise ValueError(f'{bag_dir}: the recording has no odometry')
+        raise ValueError(f'{source}: the recording has no odometry')
     final = rec.mission[-1].values if rec.mission else {}
     final_state = final.get('state')
     capture = _float(final, 'capture_radius_m')

@@ -1,1 +1,1 @@
-"""Target queue node: loads the debris world and orders the targets (paper Algorithm 1)."""
+"""Target queue node: loads the debris world and orders the targets (Algorithm 1)."""

@@ -1,1 +1,1 @@
-"""Nonlinear MPC node (CasADi): tracks the planned leg under thruster saturation and keep-out constraints."""
+"""NMPC node (CasADi): tracks the leg under thruster saturation and keep-out."""

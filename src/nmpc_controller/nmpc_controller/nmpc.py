@@ -114,6 +114,9 @@ class NmpcConfig:
     collision-free. ``False`` iterates sqpmethod to convergence (``max_iter``, ``tol``)."""
     model: str = 'double_integrator'
     """Name of the prediction model in ``debris_core.dynamics.MODEL_FACTORIES``."""
+    mean_motion: float = 0.0
+    """Mean motion n of the reference orbit in rad/s for 'clohessy_wiltshire' (required > 0
+    there); 0 = not used (the other models reject any other value)."""
     hpipm_mode: str = 'balance'
     """HPIPM preset for 'sqp_hpipm': 'speed_abs', 'speed', 'balance' or 'robust'."""
     solver_options: dict = field(default_factory=dict)
@@ -139,6 +142,7 @@ class NmpcConfig:
             raise ValueError(f'hpipm_mode must be one of {HPIPM_MODES}, got {self.hpipm_mode!r}')
         if not isinstance(self.model, str):
             raise ValueError(f'model must be a model name string, got {self.model!r}')
+        _check_real('mean_motion', self.mean_motion, positive=False)
         if not isinstance(self.solver_options, dict):
             raise ValueError('solver_options must be a dict')
 
@@ -162,9 +166,10 @@ class NmpcResult:
     solve_time_s: float
     """Wall time of the whole ``solve`` call, s."""
     iterations: int
-    """Solver iterations (SQP or interior-point)."""
+    """Solver iterations (SQP or interior-point; 1 in RTI mode)."""
     max_slack_m: float
-    """Largest keep-out violation of the plan, m (0 when every keep-out holds)."""
+    """Largest keep-out slack of the plan, m: 0 when every keep-out holds (on a fallback:
+    the deepest penetration of the fallback plan into an inflated obstacle)."""
     obstacle_indices: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     """Indices (into the given obstacle arrays) of the obstacles the OCP included."""
 
@@ -179,7 +184,7 @@ class NmpcSolver:
             raise ValueError(f'dim must be one of {SUPPORTED_DIMS}, got {dim!r}')
         self.config = config
         self.dim = dim
-        model = make_model(config.model, dim)
+        model = make_model(config.model, dim, config.mean_motion)
         if model.nx != 2 * dim or model.nu != dim:
             raise ValueError(f'model {config.model!r} must have state [p, v] and input a')
         self.a_d, self.b_d = model.discretize(config.dt)

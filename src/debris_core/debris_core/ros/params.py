@@ -1,9 +1,10 @@
 """Declare a tuning dataclass as ROS parameters, one parameter per field.
 
 ``declare_config(node, 'apf', ApfConfig)`` declares ``apf.step_size``, ``apf.max_steps``, ...
-with the dataclass defaults (fields whose default is None or a dict are not exposed; so the parameter types are the field types: a YAML value of the
-wrong type is rejected by rclpy) and builds the dataclass, whose ``__post_init__`` validates
-the values in one place. Errors name the parameter.
+with the dataclass defaults, so the parameter types are the field types (a YAML value of the
+wrong type is rejected by rclpy), and builds the dataclass, whose ``__post_init__`` validates
+the values in one place. Errors name the parameter. Fields whose default is None or a dict
+have no ROS parameter type and are not exposed (the dataclass default applies).
 """
 from __future__ import annotations
 

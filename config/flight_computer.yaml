@@ -1,0 +1,61 @@
+# Parameters of flight-computer runs: the graph with NO simulator (node_name: ros__parameters:
+# form). Used by `mission --no-sim --fc-params config/flight_computer.yaml` and by each node
+# started by hand: `ros2 run nmpc_controller nmpc_node --ros-args --params-file
+# config/flight_computer.yaml -r /chaser/odom:=/fc/nav/odom -r /chaser/accel_cmd:=...`
+# (README, "Flying with a flight computer"). There is no chaser_sim section: the flight
+# computer owns the vehicle state. use_sim_time is not set here: the launcher sets it
+# (--wall-time: false, the default without the simulator; --sim-time: true, when the flight
+# computer publishes /clock); by hand, add `-p use_sim_time:=true` only if /clock exists.
+# Every node rejects parameters it does not declare (typo protection).
+
+debris_queue:
+  ros__parameters:
+    ordering: polygon         # paper Algorithm 1
+    # world_file: set by the launcher (by hand: -p world_file:=config/default_world.yaml)
+
+apf_planner:
+  ros__parameters:
+    capture_radius_m: 0.1     # m, a target is visited inside this radius ...
+    capture_speed_mps: 0.05   # m/s, ... at a speed below this (noisy navigation included)
+    odom_reliability: best_effort  # hears best-effort and reliable odometry publishers
+    max_position_m: 1000.0    # m, |p_i| above this is absurd odometry (field is 10 m)
+    max_speed_mps: 5.0        # m/s, |v| above this is absurd (cruise 0.4 m/s, a_max 0.2 m/s^2)
+    apf:
+      step_size: 0.01           # paper
+      max_steps: 400            # paper (plan_paper); plan_leg uses leg_max_steps
+      leg_max_steps: 2000
+      influence_distance: 1.0   # m, paper
+      repulsion_gain: 1.0       # alpha
+      goal_tolerance: 0.02      # m
+      max_step_length: 0.1      # m
+      safety_margin: 0.1        # m clearance from every sphere surface
+      goal_scaled_repulsion: true
+      escape: graph             # none (paper) | graph (visibility-graph subgoals)
+
+nmpc_controller:
+  ros__parameters:
+    frame_id: map             # frame of the commands: must be the flight computer's nav frame
+    v_cruise_mps: 0.4         # m/s, reference cruise speed along the leg
+    a_ref_mps2: 0.08          # m/s^2, reference acceleration/braking (below a_max)
+    sync_with_planner: false  # free running: one step per control period of odometry time
+    sync_timeout_s: 5.0       # s wall: after this without a planner status, keep the last leg
+    odom_reliability: best_effort  # hears best-effort and reliable odometry publishers
+    odom_timeout_s: 0.5       # s: older odometry -> brake, then hold zero thrust
+    max_position_m: 1000.0    # m, as the planner
+    max_speed_mps: 5.0        # m/s, as the planner
+    nmpc:
+      horizon: 20             # paper
+      dt: 0.1                 # s, paper: control period
+      a_max: 0.2              # m/s^2 per axis: the flight computer's thruster saturation
+      w_track: 1.0            # paper eq. 8
+      w_velocity: 1.0
+      w_terminal: 5.0
+      ctrl_effort_weight: 1.0   # lambda_1
+      smoothness_weight: 10.0   # lambda_2
+      keepout_margin: 0.1       # m
+      max_obstacles: 8
+      solver: sqp_qpoases
+
+recorder:
+  ros__parameters:
+    compression: zstd

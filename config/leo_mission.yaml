@@ -1,0 +1,77 @@
+# LEO proximity-operations mission (with config/leo_world.yaml): the chaser flies on
+# Clohessy-Wiltshire relative dynamics about a circular reference orbit at 450 km altitude,
+# in the LVLH frame (x radial, y along-track, z cross-track; m), with realistic thrust.
+#   make mission WORLD=config/leo_world.yaml PARAMS=config/leo_mission.yaml
+# About 2.5 h of mission time (1.6 orbits), flown in lockstep as fast as the graph computes.
+#
+# Scale: the field is ~30x the default world's, so every APF length is 30x the default (step
+# size eps is dimensionless and stays); the repulsion gain alpha has units of m^4 (attraction
+# gradient ~ L, repulsion gradient ~ 1/L^3), so the same field shape needs 30^4 = 810000.
+chaser_sim:
+  ros__parameters:
+    mode: lockstep
+    model: clohessy_wiltshire
+    # rad/s: n = sqrt(mu / (R_E + h)^3), mu = 3.986004418e14 m^3/s^2, R_E = 6378.137 km,
+    # h = 450 km (debris_core.dynamics.mean_motion_from_altitude(450e3)); period 93.6 min
+    mean_motion_radps: 0.0011189625420927217
+    dt: 2.0                   # s, integration step (= NMPC control period); n dt = 2.2e-3 rad
+    a_max: 0.02               # m/s^2 per axis: e.g. 10 N thrusters on a 500 kg chaser
+    lockstep_timeout_s: 5.0   # s wall
+    command_timeout_s: 3.0    # s sim: commands older than 1.5 steps are not applied
+    max_sim_time_s: 20000.0   # s sim (about 3.6 orbits)
+    frame_id: lvlh
+    child_frame_id: chaser
+
+debris_queue:
+  ros__parameters:
+    ordering: tsp             # 3D targets: the polygon method (Algorithm 1) is 2D only
+
+apf_planner:
+  ros__parameters:
+    capture_radius_m: 1.0     # m, within reach of a capture mechanism (arm, net) ...
+    capture_speed_mps: 0.02   # m/s, ... at a relative speed below this (docking-like)
+    odom_reliability: reliable
+    apf:
+      step_size: 0.01           # paper (dimensionless)
+      max_steps: 400            # paper (plan_paper)
+      leg_max_steps: 5000
+      influence_distance: 30.0  # m (default 1 m x 30)
+      repulsion_gain: 810000.0  # m^4, alpha (default 1 x 30^4)
+      goal_tolerance: 0.5       # m
+      max_step_length: 3.0      # m
+      safety_margin: 3.0        # m clearance from every keep-out sphere
+      goal_scaled_repulsion: true
+      goal_scaling_length: 30.0   # m
+      stall_distance: 0.15      # m
+      thin_distance: 0.03       # m
+      escape: graph
+
+nmpc_controller:
+  ros__parameters:
+    frame_id: lvlh
+    v_cruise_mps: 0.15        # m/s, proximity-operations speed at 100 m ranges
+    a_ref_mps2: 0.005         # m/s^2, reference acceleration/braking (a quarter of a_max:
+                              # leaves room for the CW terms, ~1e-3 m/s^2 here)
+    sync_with_planner: true
+    sync_timeout_s: 5.0       # s wall
+    odom_reliability: reliable
+    nmpc:
+      model: clohessy_wiltshire   # prediction model; double_integrator = model mismatch
+      mean_motion: 0.0011189625420927217   # rad/s, as the plant (0 for double_integrator)
+      horizon: 20             # paper's N: 40 s ahead, 6 m at cruise speed
+      dt: 2.0                 # s, = the simulator's step
+      a_max: 0.02             # m/s^2 per axis, = the plant's
+      w_track: 1.0
+      w_velocity: 1.0
+      w_terminal: 5.0
+      # accelerations are 10x smaller than in the default world: the effort weights are
+      # 1e4 (not 1 and 10) to weigh them against metre-scale tracking errors
+      ctrl_effort_weight: 10000.0   # lambda_1
+      smoothness_weight: 10000.0    # lambda_2
+      keepout_margin: 2.0       # m
+      max_obstacles: 8
+      solver: sqp_qpoases
+
+recorder:
+  ros__parameters:
+    compression: zstd
