@@ -100,3 +100,22 @@ def test_nan_command_is_rejected_and_never_reaches_the_state():
 def test_bad_parameters_raise_value_error_naming_the_parameter(name, value, message):
     with pytest.raises(ValueError, match=message):
         make_sim(**{name: value})
+
+
+def test_realtime_mode_steps_on_wall_time_without_waiting_for_commands():
+    sim = make_sim(mode='realtime', dt=0.02, initial_velocity=[1.0, 0.0])
+    helper = rclpy.create_node('listener')
+    odom = []
+    helper.create_subscription(Odometry, contract.ODOM_TOPIC, odom.append, contract.STREAM_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(sim)
+    ex.add_node(helper)
+    assert spin_until(ex, lambda: len(odom) >= 10)
+    # no command: free flight at 1 m/s, every sample exactly on its stamp's position
+    for msg in odom:
+        t = convert.time_s(msg.header.stamp)
+        x = convert.state_from_odom(msg, 2)
+        np.testing.assert_allclose(x, [t, 0.0, 1.0, 0.0], atol=1e-12)
+    ex.shutdown()
+    sim.destroy_node()
+    helper.destroy_node()

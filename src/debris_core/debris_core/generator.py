@@ -192,11 +192,12 @@ def _lateral(direction: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     d = direction / np.linalg.norm(direction)
     if d.shape[0] == 2:
         return np.array([-d[1], d[0]]) * (1.0 if rng.random() < 0.5 else -1.0)
-    v = rng.normal(size=3)
-    v -= (v @ d) * d
-    norm = np.linalg.norm(v)
-    return v / norm if norm > 1e-12 else np.cross(d, [1.0, 0.0, 0.0]) / max(
-        np.linalg.norm(np.cross(d, [1.0, 0.0, 0.0])), 1e-12)
+    while True:  # a normal draw is parallel to d with probability 0
+        v = rng.normal(size=3)
+        v -= (v @ d) * d
+        norm = float(np.linalg.norm(v))
+        if norm > 1e-9:
+            return v / norm
 
 
 def _real(value: object) -> bool:

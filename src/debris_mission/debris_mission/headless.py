@@ -270,7 +270,9 @@ class Flight:
     legs: list[np.ndarray]
     """Every planned leg path (k, dim), in order."""
     leg_plan_s: list[float]
-    """Wall time of planning each leg, s."""
+    """Wall time of each planning call (every planned leg, and a last failed one), s."""
+    plan_idx: list[int]
+    """Sample index of each planning call (parallel to leg_plan_s)."""
     leg_used_escape: list[bool]
     """Whether each leg needed the planner's escape."""
     leg_start_idx: list[int]
@@ -310,9 +312,9 @@ class Flight:
         return float(sum(self.leg_plan_s) + np.sum(self.ctrl_s))
 
     def leg_compute_s(self) -> list[float]:
-        """Per planned leg: planning plus the control steps flown on it, s."""
+        """Per planning call: its planning plus the control steps flown on its leg, s."""
         cmd_idx = np.searchsorted(self.t, self.cmd_t - 1e-9)  # sample index of each command
-        bounds = list(self.leg_start_idx) + [len(self.t) + 1]
+        bounds = list(self.plan_idx) + [len(self.t) + 1]
         out = []
         for k, plan_s in enumerate(self.leg_plan_s):
             on_leg = (cmd_idx >= bounds[k]) & (cmd_idx < bounds[k + 1])
@@ -349,7 +351,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
 
     ts, xs, odom_wall = [], [], []
     cmd_t, cmd_u, cmd_wall, ctrl_s, ctrl_status = [], [], [], [], []
-    legs, leg_plan_s, leg_escape, leg_start, capture_idx = [], [], [], [], []
+    legs, leg_plan_s, plan_idx, leg_escape, leg_start, capture_idx = [], [], [], [], [], []
     leg, active, state, reason = 0, False, STATE_WAITING, ''
     u_prev = np.zeros(dim)
     while True:
@@ -373,6 +375,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
             wall0 = time.perf_counter()
             plan = planner(pos, tour[leg + 1], centers, radii)
             leg_plan_s.append(time.perf_counter() - wall0)
+            plan_idx.append(k)
             if plan.path is None:
                 state = STATE_FAILED
                 reason = f'leg {leg} to {_goal_label(leg, n_legs)}: {plan.reason}'
@@ -406,7 +409,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
     return Flight(
         world=world, order=order, tour=tour, t=np.array(ts), x=np.array(xs),
         cmd_t=np.array(cmd_t), cmd_u=np.array(cmd_u).reshape(-1, dim), legs=legs,
-        leg_plan_s=leg_plan_s, leg_used_escape=leg_escape, leg_start_idx=leg_start,
+        leg_plan_s=leg_plan_s, plan_idx=plan_idx, leg_used_escape=leg_escape, leg_start_idx=leg_start,
         capture_idx=capture_idx, ctrl_s=np.array(ctrl_s), ctrl_status=ctrl_status,
         state=state, reason=reason, targets_visited=int(visited),
         odom_wall_ns=np.array(odom_wall, dtype=np.int64),
@@ -421,14 +424,15 @@ def flight_recording(flight: Flight, capture_radius_m: float) -> Recording:
     n_legs = flight.n_legs
     targets_total = n_legs - 1
     rec = Recording(
-        dock=_xyz(flight.world.dock[None])[0],
-        targets=_xyz(flight.tour[1:-1]),
-        obstacle_centers=_xyz(flight.world.obstacle_centers),
+        dock=as_xyz(flight.world.dock[None])[0],
+        targets=as_xyz(flight.tour[1:-1]),
+        obstacle_centers=as_xyz(flight.world.obstacle_centers),
         obstacle_radii=np.asarray(flight.world.obstacle_radii, dtype=float).copy(),
-        legs=[_xyz(p) for p in flight.legs],
-        odom_t=flight.t.copy(), odom_p=_xyz(flight.x[:, :d]), odom_v=_xyz(flight.x[:, d:]),
+        legs=[as_xyz(p) for p in flight.legs],
+        odom_t=flight.t.copy(), odom_p=as_xyz(flight.x[:, :d]),
+        odom_v=as_xyz(flight.x[:, d:]),
         odom_log_ns=flight.odom_wall_ns.copy(),
-        cmd_t=flight.cmd_t.copy(), cmd_a=_xyz(flight.cmd_u),
+        cmd_t=flight.cmd_t.copy(), cmd_a=as_xyz(flight.cmd_u),
         cmd_log_ns=flight.cmd_wall_ns.copy())
     # /mission/status at the first sample and when the state (or the count) changes
     events = [(0, STATE_EXECUTING if flight.legs else STATE_WAITING, 0, 0)]
@@ -482,9 +486,10 @@ def _stats_ms(seconds: np.ndarray) -> dict[str, float | None]:
     return {'median': float(np.median(ms)), 'p99': float(np.percentile(ms, 99.0))}
 
 
-def _xyz(points: np.ndarray) -> np.ndarray:
-    """(n, 2 or 3) -> (n, 3), z = 0 for 2D (the graph's messages are 3D)."""
-    pts = np.asarray(points, dtype=float).reshape(len(points), -1)
+def as_xyz(points: np.ndarray) -> np.ndarray:
+    """Return points (n, 2 or 3) as (n, 3), z = 0 for 2D (the graph's messages are 3D)."""
+    pts = np.asarray(points, dtype=float)
+    pts = pts.reshape(len(pts), -1) if pts.size else np.zeros((0, 3))
     out = np.zeros((len(pts), 3))
     out[:, :pts.shape[1]] = pts
     return out
@@ -502,5 +507,5 @@ def _is_real(value: object) -> bool:
 __all__ = [
     'MissionParams', 'load_mission_params', 'LegPlan', 'LegPlanner', 'Tracker',
     'apf_leg_planner', 'NmpcTracker', 'PdTracker', 'Flight', 'fly_mission',
-    'flight_recording', 'flight_metrics', 'STATE_COMPLETE', 'STATE_FAILED', 'STATE_TIMEOUT',
+    'flight_recording', 'flight_metrics', 'as_xyz', 'STATE_COMPLETE', 'STATE_FAILED', 'STATE_TIMEOUT',
 ]

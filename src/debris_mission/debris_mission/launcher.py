@@ -66,9 +66,6 @@ GRAPH = (
 SIMULATOR = 'chaser_sim'
 SIM_TIME_NODES = ('debris_queue', 'apf_planner', 'nmpc_controller')
 KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], '/**'}
-# Stopped first (the odometry source and the controller), then the recorder drains while the
-# planner's and queue's latched writers are still alive, then the rest.
-STOP_FIRST = (SIMULATOR, 'nmpc_controller')
 # Subscribers of the odometry the lockstep simulator waits for: planner, NMPC, recorder.
 ODOM_SUBSCRIBERS = 3
 STOP_GRACE_S = 10.0  # s, wall: SIGINT, then SIGKILL after this
@@ -122,6 +119,9 @@ def load_params(path: Path) -> dict:
                             f'(known: {", ".join(sorted(KNOWN_SECTIONS))})')
         if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
             raise UserError(f'{path}: {section}: must contain exactly ros__parameters')
+        if not isinstance(body['ros__parameters'], dict):
+            raise UserError(f'{path}: {section}: ros__parameters must map parameter names '
+                            f'to values')
     return data
 
 
@@ -166,7 +166,7 @@ def graph_nodes(simulator: bool) -> tuple[tuple[str, str, str], ...]:
 def check_mode_params(path: Path, user: dict, simulator: bool) -> None:
     """Reject what a parameter file must not set in this mode (one-line UserError)."""
     for name, body in user.items():
-        if 'use_sim_time' in (body['ros__parameters'] or {}):
+        if 'use_sim_time' in body['ros__parameters']:
             raise UserError(f'{path}: {name}: use_sim_time is set by the launcher '
                             f'(--sim-time or --wall-time): remove it from the file')
     if not simulator and SIMULATOR in user:
@@ -315,7 +315,7 @@ def run(args: argparse.Namespace) -> int:
     mode = 'simulator' if simulator else 'flight computer (no simulator)'
     print(f'run folder: {run_dir} ({mode}, nodes on {args.clock} time)', flush=True)
 
-    rclpy.init()
+    rclpy.init(args=[])  # not sys.argv: rcl would take --remap's FROM:=TO for itself
     monitor = StatusMonitor(remaps.get(contract.MISSION_STATUS_TOPIC,
                                        contract.MISSION_STATUS_TOPIC))
     graph = Graph(logs, params_file, remaps, commands_file)
@@ -327,10 +327,11 @@ def run(args: argparse.Namespace) -> int:
             graph.start(*spec)
         outcome = supervise(args, graph, monitor, simulator, t0 + args.timeout)
     finally:
-        first = [n for _, _, n in nodes if n in STOP_FIRST]
-        graph.stop(first)
+        # The recorder first: the graph keeps the vehicle under control (the NMPC holds it on
+        # the last goal) and every latched writer stays alive while the recorder drains, so
+        # the bag ends with the state the launcher saw.
         graph.stop([RECORDER[2]])
-        graph.stop([n for _, _, n in nodes if n not in first])
+        graph.stop([n for _, _, n in nodes])
         monitor.destroy_node()
         rclpy.try_shutdown()
     wall = time.monotonic() - t0

@@ -27,6 +27,7 @@ TRAJECTORY_STYLE = {'color': 'tab:blue', 'linestyle': '-', 'linewidth': 1.8}
 TARGET_STYLE = {'color': 'tab:red', 'marker': 'o', 's': 45, 'zorder': 5}
 DOCK_STYLE = {'color': 'black', 'marker': '*', 's': 180, 'zorder': 6}
 MARGIN_M = 0.5                  # m, space around everything drawn
+MARGIN_FRACTION = 0.04          # of the drawn extent, if more than MARGIN_M (large fields)
 
 
 def _draw_projection(ax, rec: Recording, i: int, j: int) -> None:
@@ -73,7 +74,8 @@ def _set_limits(ax, rec: Recording, i: int, j: int) -> None:
         return
     lo_xy, hi_xy = np.min(lo, axis=0), np.max(hi, axis=0)
     center = 0.5 * (lo_xy + hi_xy)
-    half = 0.5 * float(np.max(hi_xy - lo_xy)) + MARGIN_M   # same scale on both axes
+    extent = float(np.max(hi_xy - lo_xy))   # m, same scale on both axes
+    half = 0.5 * extent + max(MARGIN_M, MARGIN_FRACTION * extent)
     ax.set_xlim(center[0] - half, center[0] + half)
     ax.set_ylim(center[1] - half, center[1] + half)
 

@@ -38,6 +38,8 @@ starts and ends at the dock, which keeps the polygon (and its non-crossing prope
 """
 from __future__ import annotations
 
+from typing import Iterable
+
 import fast_tsp
 import numpy as np
 
@@ -125,21 +127,29 @@ def _orient(order: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 
 def obstacle_cost_matrix(points: np.ndarray, centers: np.ndarray, radii: np.ndarray,
-                         cfg: ApfConfig | None = None) -> np.ndarray:
+                         cfg: ApfConfig | None = None,
+                         directed: Iterable[tuple[int, int]] = (),
+                         results: dict | None = None) -> np.ndarray:
     """Planned leg lengths (m) between every pair of ``points`` around the spheres.
 
-    ``plan_leg`` is run once per unordered pair ``i < j`` (from ``i`` to ``j``) and its path
-    length used both ways. A pair the planner cannot connect costs
-    :data:`UNREACHABLE_FACTOR` times the sum of all planned lengths (a tour avoids it when
-    it can), so the matrix stays finite for the solver.
+    ``plan_leg`` is run once per unordered pair, from the lower index to the higher one unless
+    ``(i, j)`` is listed in ``directed`` (then from ``i`` to ``j``), and its path length is
+    used both ways. A pair the planner cannot connect costs :data:`UNREACHABLE_FACTOR` times
+    the sum of all planned lengths (a tour avoids it when it can), so the matrix stays finite
+    for the solver. If ``results`` is a dict, it receives ``{(i, j): ApfResult}`` of every
+    plan, keyed in the direction planned.
     """
     pts = _as_points(points)
     n = len(pts)
+    chosen = {(min(i, j), max(i, j)): (int(i), int(j)) for i, j in directed}
     cost = np.zeros((n, n))
     unreachable = []
-    for i in range(n):
-        for j in range(i + 1, n):
+    for lo in range(n):
+        for hi in range(lo + 1, n):
+            i, j = chosen.get((lo, hi), (lo, hi))
             result = plan_leg(pts[i], pts[j], centers, radii, cfg)
+            if results is not None:
+                results[(i, j)] = result
             if result.reached:
                 length = float(np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum())
                 cost[i, j] = cost[j, i] = length
