@@ -182,7 +182,8 @@ class Run:
         self.reference = PathReference(WAYPOINTS, V_CRUISE, A_REF)
         self.x = np.zeros(4)
         self.u = np.zeros(2)
-        self.times: list[float] = []
+        self.times: list[float] = []  # s, wall
+        self.cpu_times: list[float] = []  # s, CPU time of this thread (load-independent)
         self.delta_v = 0.0
         self.min_clearance = np.inf
 
@@ -190,9 +191,10 @@ class Run:
         cfg = self.config
         ref_pos, ref_vel = self.reference.horizon(self.x[:2], cfg.horizon, cfg.dt,
                                                   velocity=self.x[2:])
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         u = self.controller(self.x, self.u, ref_pos, ref_vel, centers, radii)
         self.times.append(time.perf_counter() - t0)
+        self.cpu_times.append(time.thread_time() - c0)
         self.u = saturate(u, cfg.a_max)
         self.delta_v += float(np.linalg.norm(self.u)) * cfg.dt  # m/s, integral of |a| dt
         self.x = self.plant.step(self.x, self.u)
@@ -279,19 +281,24 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nMachine: {result['machine']['cpu_model']}, {result['machine']['cores']} cores, "
           f"Python {result['machine']['python']}, CasADi {ca.__version__}, "
           f"do-mpc {do_mpc_ctrl.version}, {result['machine']['date']}\n")
-    print('| solver | median ms | p95 ms | p99 ms | max ms | delta-v m/s | dv vs IPOPT '
-          '| final error m | min clearance m | fallbacks |')
-    print('|---|---|---|---|---|---|---|---|---|---|')
+    print('| solver | median ms | p95 ms | p99 ms | max ms | median CPU ms | delta-v m/s '
+          '| dv vs IPOPT | final error m | min clearance m | fallbacks |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
     for run in runs:
         row = solvers[run.name]
         print(f"| {run.name} | {row['median_ms']:.3f} | {row['p95_ms']:.3f} "
-              f"| {row['p99_ms']:.3f} | {row['max_ms']:.3f} | {row['delta_v_mps']:.4f} "
+              f"| {row['p99_ms']:.3f} | {row['max_ms']:.3f} "
+              f"| {1e3 * np.median(run.cpu_times):.3f} | {row['delta_v_mps']:.4f} "
               f"| {100.0 * (row['delta_v_mps'] - dv_ref) / dv_ref:+.2f} % "
               f"| {row['final_error_m']:.4f} | {run.min_clearance:.3f} "
               f"| {run.controller.fallbacks} |")
     print(f"\nIPOPT median / project median: {result['ratio_ipopt']:.1f}x; "
           f"do-mpc median / project median: {result['ratio_do_mpc']:.1f}x "
-          f"(wall {t_wall:.1f} s; written {args.output})")
+          f"(load average {result['machine']['load_average_1m']:.2f}; wall {t_wall:.1f} s; "
+          f"written {args.output})")
+    cpu = {run.name: float(np.median(run.cpu_times)) for run in runs}
+    print(f"CPU-time medians (independent of other load): IPOPT / project "
+          f"{cpu[IPOPT] / cpu[PROJECT]:.1f}x, do-mpc / project {cpu[DO_MPC] / cpu[PROJECT]:.1f}x")
     return 0
 
 

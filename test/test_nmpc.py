@@ -233,3 +233,16 @@ def test_bad_inputs_rejected(shared_solver, index, value, match):
     args[index] = value
     with pytest.raises(ValueError, match=match):
         shared_solver.solve(*args)
+
+
+@pytest.mark.parametrize('solver', ['sqp_qpoases', 'sqp_hpipm', 'ipopt'])
+def test_prediction_is_the_shared_exact_model(solver):
+    nmpc = NmpcSolver(NmpcConfig(solver=solver, rti=False), 2)
+    plant = DiscreteModel(make_model('double_integrator', 2), 0.1)
+    np.testing.assert_array_equal(nmpc.a_d, plant.a_d)
+    np.testing.assert_array_equal(nmpc.b_d, plant.b_d)
+    result = nmpc.solve(*fixed_problem())
+    x = result.x_plan[0]
+    for k, u in enumerate(result.u_plan):
+        x = plant.step(x, u)
+        np.testing.assert_allclose(result.x_plan[k + 1], x, atol=1e-12)

@@ -14,9 +14,10 @@ polygon by default), the same simulator, capture logic and metrics code
       forward differences of those velocities; the eight metrics are then computed by
       ``metrics.metrics_from_recording`` like any flight. A leg that fails ends the path
       there (the paper stops at the step limit);
-    * *flown* (:func:`fly_paper_apf`): each leg planned by ``plan_paper`` from the measured
-      position and tracked by a saturated PD controller on the same ``PathReference``
-      (``headless.PdTracker``), so its fuel compares with the other flights.
+    * *flown* (:func:`fly_paper_apf`): the same planned legs tracked one after the other by a
+      saturated PD controller on the same ``PathReference`` (``headless.PdTracker``), so its
+      fuel compares with the other flights; the flight fails at the first leg the APF did not
+      reach (as the paper's chain stops there).
 
 ``astar`` -- A* on a grid (:class:`GridAstar`): ``cells`` x ``cells`` cells (the paper's
     20 x 20) over the square bounding the dock, the targets and the spheres; a cell is removed
@@ -52,7 +53,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from apf_planner.apf import ApfConfig, path_is_clear, plan_leg, plan_paper
+from apf_planner.apf import path_is_clear, plan_paper
 from debris_core.generator import GeneratorConfig, generate_world
 from debris_core.world import World
 from debris_mission.headless import (as_xyz, Flight, flight_metrics, fly_mission, LegPlan,
@@ -228,22 +229,6 @@ class GridAstar:
         return path[kept]
 
 
-def paper_leg_planner(cfg: ApfConfig):
-    """The paper's APF as a :class:`headless.LegPlanner` (plan_paper + clearance check)."""
-    def plan(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
-             radii: np.ndarray) -> LegPlan:
-        try:
-            result = plan_paper(start, goal, centers, radii, cfg)
-        except ValueError as exc:
-            return LegPlan(None, str(exc))
-        if not result.reached:
-            return LegPlan(None, result.reason)
-        if not path_is_clear(result.path, centers, radii, 0.0):
-            return LegPlan(None, 'paper APF path enters an obstacle')
-        return LegPlan(result.path)
-    return plan
-
-
 # ---------------------------------------------------------------- flights
 
 def mission_order(world: World, params: MissionParams) -> list[int]:
@@ -268,12 +253,75 @@ def fly_astar(world: World, params: MissionParams, order: list[int] | None = Non
                        tracker=NmpcTracker(params, world.dim))
 
 
-def fly_paper_apf(world: World, params: MissionParams,
-                  order: list[int] | None = None) -> Flight:
-    """The paper's APF legs (planned from the measured position) tracked by the PD tracker."""
+@dataclass
+class PaperPlan:
+    """The paper's APF over a tour: every leg planned from waypoint to waypoint (plan_paper)."""
+
+    tour: np.ndarray
+    """(n_legs + 1, dim), m: dock, targets in order, dock."""
+    paths: list[np.ndarray]
+    """Per leg: the descent's path (K, dim), m (up to where it stopped if it failed)."""
+    reached: list[bool]
+    """Per leg: the descent reached the goal without touching an obstacle."""
+    reasons: list[str]
+    """Per leg: '' or the failure reason."""
+    plan_time_s: list[float]
+    """Per leg: wall time of plan_paper, s."""
+
+    @property
+    def legs_reached(self) -> int:
+        """Legs reached from the first one up to the first failure."""
+        return next((k for k, ok in enumerate(self.reached) if not ok), len(self.reached))
+
+
+def paper_apf_plan(world: World, params: MissionParams,
+                   order: list[int] | None = None) -> PaperPlan:
+    """Plan every leg of the tour with the paper's APF, as the paper chains them.
+
+    Each leg starts at its waypoint (the goal of the previous one), all legs are planned
+    (a failed leg does not stop the others, so per-leg failure rates can be counted).
+    """
     order = mission_order(world, params) if order is None else order
-    return fly_mission(world, params, order=order, planner=paper_leg_planner(params.apf),
-                       tracker=PdTracker(params, world.dim))
+    tour = np.vstack([world.dock, world.targets[order], world.dock])
+    plan = PaperPlan(tour, [], [], [], [])
+    for a, b in zip(tour[:-1], tour[1:]):
+        wall0 = time.perf_counter()
+        try:
+            result = plan_paper(a, b, world.obstacle_centers, world.obstacle_radii,
+                                params.apf)
+            ok, reason, path = bool(result.reached), result.reason, result.path
+        except ValueError as exc:
+            ok, reason, path = False, str(exc), a[None]
+        plan.plan_time_s.append(time.perf_counter() - wall0)
+        plan.paths.append(path)
+        plan.reached.append(ok)
+        plan.reasons.append(reason)
+    return plan
+
+
+def fly_paper_apf(world: World, params: MissionParams, order: list[int] | None = None,
+                  plan: PaperPlan | None = None) -> Flight:
+    """The paper's APF path (:func:`paper_apf_plan`) tracked leg by leg by the PD tracker.
+
+    Leg ``k`` of the flight tracks the ``k``-th planned path (the paper plans the chain
+    first, then tracks it); the flight fails at the first leg the APF did not reach.
+    """
+    order = mission_order(world, params) if order is None else order
+    plan = paper_apf_plan(world, params, order) if plan is None else plan
+    calls = iter(range(len(plan.paths)))
+
+    def planned(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
+                radii: np.ndarray) -> LegPlan:
+        k = next(calls)
+        if not plan.reached[k]:
+            return LegPlan(None, f'paper APF: {plan.reasons[k]}')
+        return LegPlan(plan.paths[k])
+
+    flight = fly_mission(world, params, order=order, planner=planned,
+                         tracker=PdTracker(params, world.dim))
+    # the planning happened in paper_apf_plan: account its time to the legs flown
+    flight.leg_plan_s = [float(t) for t in plan.plan_time_s[:len(flight.leg_plan_s)]]
+    return flight
 
 
 @dataclass
@@ -281,50 +329,33 @@ class PaperMeasure:
     """The paper's APF measured as the paper measures it."""
 
     path: np.ndarray
-    """The chained path (K, dim), m, up to the first failed leg."""
+    """The chained path (K, dim), m, up to the end of the first failed leg."""
     legs_reached: int
     """Legs whose descent reached the goal, from the first."""
-    reasons: list[str]
-    """Per planned leg: '' or the failure reason."""
-    plan_time_per_leg_s: list[float]
-    """Wall time per leg, s."""
     metrics: dict
     """metrics_from_recording of the path read as a trajectory sampled every dt."""
 
 
 def paper_apf_measure(world: World, params: MissionParams, order: list[int] | None = None,
-                      dt: float | None = None) -> PaperMeasure:
-    """Chain plan_paper from waypoint to waypoint and measure the path as the paper does."""
+                      dt: float | None = None, plan: PaperPlan | None = None) -> PaperMeasure:
+    """Chain the paper's APF legs and measure the path as the paper does (module docstring)."""
     order = mission_order(world, params) if order is None else order
+    plan = paper_apf_plan(world, params, order) if plan is None else plan
     dt = params.nmpc.dt if dt is None else float(dt)
-    tour = np.vstack([world.dock, world.targets[order], world.dock])
-    pieces, reasons, times = [tour[:1]], [], []
-    reached = 0
-    for a, b in zip(tour[:-1], tour[1:]):
-        wall0 = time.perf_counter()
-        try:
-            result = plan_paper(a, b, world.obstacle_centers, world.obstacle_radii,
-                                params.apf)
-            ok, reason, path = result.reached, result.reason, result.path
-        except ValueError as exc:
-            ok, reason, path = False, str(exc), a[None]
-        times.append(time.perf_counter() - wall0)
-        reasons.append(reason)
-        pieces.append(path[1:])
-        if not ok:
-            break
-        reached += 1
-    path = np.vstack(pieces)
-    n_legs = len(tour) - 1
-    rec = _sampled_recording(world, tour, path, dt, reached, n_legs,
+    reached = plan.legs_reached
+    used = min(reached + 1, len(plan.paths))  # the failed leg's path is part of it
+    path = np.vstack([plan.tour[:1]] + [p[1:] for p in plan.paths[:used]])
+    n_legs = len(plan.tour) - 1
+    rec = _sampled_recording(world, plan.tour, path, dt, reached, n_legs,
                              params.capture_radius_m)
     metrics = metrics_from_recording(rec, '<paper APF path>')
+    times = [float(t) for t in plan.plan_time_s[:used]]
     metrics['headless'] = {'state': STATE_COMPLETE if reached == n_legs else 'FAILED',
-                           'reason': next((r for r in reasons if r), ''),
+                           'reason': next((r for r in plan.reasons if r), ''),
                            'plan_time_per_leg_s': times,
                            'compute_time_per_leg_s': times,
                            'compute_time_mission_s': float(sum(times))}
-    return PaperMeasure(path, reached, reasons, times, metrics)
+    return PaperMeasure(path, reached, metrics)
 
 
 def _sampled_recording(world: World, tour: np.ndarray, path: np.ndarray, dt: float,
@@ -412,13 +443,13 @@ def mission_lower_bound(flight: Flight, a_max_box: float) -> dict:
 # ---------------------------------------------------------------- one method, one world
 
 def method_metrics(method: str, world: World, params: MissionParams,
-                   order: list[int] | None = None,
-                   grid: GridConfig | None = None) -> tuple[dict, Flight]:
+                   order: list[int] | None = None, grid: GridConfig | None = None,
+                   paper_plan: PaperPlan | None = None) -> tuple[dict, Flight]:
     """Fly ``method`` (one of :data:`METHODS`) and return (metrics dict, flight).
 
     The metrics are ``flight_metrics`` (the keys of ``metrics.json``) plus
     ``delta_v_lower_bound`` (:func:`mission_lower_bound`) and, for ``apf``, ``paper_measure``
-    (:func:`paper_apf_measure`'s metrics).
+    (:func:`paper_apf_measure`'s metrics); ``paper_plan`` reuses a :func:`paper_apf_plan`.
     """
     if method not in METHODS:
         raise ValueError(f'unknown method {method!r}; known: {list(METHODS)}')
@@ -428,11 +459,12 @@ def method_metrics(method: str, world: World, params: MissionParams,
     elif method == 'astar':
         flight = fly_astar(world, params, order, grid)
     else:
-        flight = fly_paper_apf(world, params, order)
+        plan = paper_plan if paper_plan is not None else paper_apf_plan(world, params, order)
+        flight = fly_paper_apf(world, params, order, plan)
     metrics = flight_metrics(flight, params.capture_radius_m)
     metrics['delta_v_lower_bound'] = mission_lower_bound(flight, params.a_max)
     if method == 'apf':
-        metrics['paper_measure'] = paper_apf_measure(world, params, order).metrics
+        metrics['paper_measure'] = paper_apf_measure(world, params, order, plan=plan).metrics
     return metrics, flight
 
 
@@ -491,18 +523,12 @@ def campaign_world(task: CampaignTask) -> dict:
                                 results=plans)
     matrix_s = time.perf_counter() - wall0
     leg_results = [plans[pair] for pair in tour_pairs]
-    paper_ok = []
-    for i, j in tour_pairs:
-        try:
-            paper_ok.append(bool(plan_paper(points[i], points[j], centers, radii,
-                                            params.apf).reached))
-        except ValueError:
-            paper_ok.append(False)
+    paper = paper_apf_plan(world, params, poly)
     grid = GridAstar(world, task.grid)
     astar_ok = [grid(points[i], points[j], centers, radii).path is not None
                 for i, j in tour_pairs]
     planners = {
-        'paper_apf': _rate(paper_ok),
+        'paper_apf': _rate(paper.reached),
         'plan_leg_descent_only': _rate([r.reached and not r.used_escape
                                         for r in leg_results]),
         'plan_leg': _rate([r.reached for r in leg_results]),
@@ -518,7 +544,8 @@ def campaign_world(task: CampaignTask) -> dict:
     flights: dict[tuple[int, ...], dict] = {}
     base = orders[params.ordering] if params.ordering in orders else poly
     for method in METHODS:
-        metrics, _ = method_metrics(method, world, params, base, task.grid)
+        metrics, _ = method_metrics(method, world, params, base, task.grid,
+                                    paper if base == poly else None)
         methods[method] = _summary(metrics)
         if method == 'apf_mpc':
             flights[tuple(base)] = methods[method]
@@ -601,7 +628,7 @@ def _is_real(value: object) -> bool:
 
 
 __all__ = [
-    'METHODS', 'GridConfig', 'GridAstar', 'paper_leg_planner', 'mission_order',
+    'METHODS', 'GridConfig', 'GridAstar', 'mission_order', 'PaperPlan', 'paper_apf_plan',
     'fly_apf_mpc', 'fly_astar', 'fly_paper_apf', 'PaperMeasure', 'paper_apf_measure',
     'delta_v_lower_bound', 'mission_lower_bound', 'method_metrics', 'ORDERINGS',
     'CampaignTask', 'campaign_world',

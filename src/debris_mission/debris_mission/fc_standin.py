@@ -38,6 +38,7 @@ from dataclasses import dataclass, field, fields, MISSING
 import math
 import time
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -206,12 +207,12 @@ class FcStandinNode(Node):
         elapsed = time.monotonic() - self._mono0
         return elapsed * self.cfg.time_scale if self.cfg.time_scale > 0.0 else elapsed
 
-    def stamp(self, t: float) -> object:
+    def stamp(self, t: float) -> Time:
         """Return the message stamp of stand-in time ``t`` (own clock, or system time)."""
         if self.cfg.time_scale > 0.0:
             return convert.time_msg(t)
         ns = self._system0_ns + int(round(t * NS_PER_S))
-        return convert.time_msg(ns / NS_PER_S)
+        return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
 
     def advance_to(self, t: float) -> None:
         """Integrate the plant to stand-in time ``t`` under the held (or timed-out) command."""
@@ -272,26 +273,21 @@ class FcStandinNode(Node):
             self.counts['odom'] += 1
         if t >= self.next_status_t:
             self.next_status_t += STATUS_LOG_PERIOD_S
-            p, v = self.x[:c.dim], self.x[c.dim:]
-            self.get_logger().info(
-                f't = {t:.1f} s: p = {np.round(p, 3).tolist()} m, |v| = '
-                f'{np.linalg.norm(v):.3f} m/s, ' + ', '.join(f'{k} {n}'
-                                                           for k, n in self.counts.items()))
+            self.get_logger().info(self.state_text())
 
-
-    def summary(self) -> str:
-        """Return the end-of-run line: stand-in time, state and counters."""
-        c = self.cfg
-        p, v = self.x[:c.dim], self.x[c.dim:]
-        return (f'stopped at t = {self.t:.1f} s: p = {np.round(p, 3).tolist()} m, |v| = '
-                f'{np.linalg.norm(v):.3f} m/s, '
-                + ', '.join(f'{k} {n}' for k, n in self.counts.items()))
+    def state_text(self) -> str:
+        """Return one log line: stand-in time, true state and counters."""
+        dim = self.cfg.dim
+        p, v = self.x[:dim], self.x[dim:]
+        counts = ', '.join(f'{k} {n}' for k, n in self.counts.items())
+        return (f't = {self.t:.1f} s: p = {np.round(p, 3).tolist()} m, '
+                f'|v| = {np.linalg.norm(v):.3f} m/s, {counts}')
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the stand-in flight computer until SIGINT/SIGTERM."""
     return run_node(FcStandinNode, NODE_NAME, args,
-                    on_exit=lambda node: node.get_logger().info(node.summary()))
+                    on_exit=lambda node: node.get_logger().info(f'stopped: {node.state_text()}'))
 
 
 if __name__ == '__main__':

@@ -409,7 +409,8 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
     return Flight(
         world=world, order=order, tour=tour, t=np.array(ts), x=np.array(xs),
         cmd_t=np.array(cmd_t), cmd_u=np.array(cmd_u).reshape(-1, dim), legs=legs,
-        leg_plan_s=leg_plan_s, plan_idx=plan_idx, leg_used_escape=leg_escape, leg_start_idx=leg_start,
+        leg_plan_s=leg_plan_s, plan_idx=plan_idx, leg_used_escape=leg_escape,
+        leg_start_idx=leg_start,
         capture_idx=capture_idx, ctrl_s=np.array(ctrl_s), ctrl_status=ctrl_status,
         state=state, reason=reason, targets_visited=int(visited),
         odom_wall_ns=np.array(odom_wall, dtype=np.int64),
@@ -507,5 +508,6 @@ def _is_real(value: object) -> bool:
 __all__ = [
     'MissionParams', 'load_mission_params', 'LegPlan', 'LegPlanner', 'Tracker',
     'apf_leg_planner', 'NmpcTracker', 'PdTracker', 'Flight', 'fly_mission',
-    'flight_recording', 'flight_metrics', 'as_xyz', 'STATE_COMPLETE', 'STATE_FAILED', 'STATE_TIMEOUT',
+    'flight_recording', 'flight_metrics', 'as_xyz', 'STATE_COMPLETE', 'STATE_FAILED',
+    'STATE_TIMEOUT',
 ]

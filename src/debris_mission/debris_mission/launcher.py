@@ -9,7 +9,7 @@ would. The launcher writes one run folder::
     runs/<timestamp>/bag/             rosbag2 bag (metadata.yaml + bag_0.mcap)
     runs/<timestamp>/logs/<node>.log  each process's output (<node>.pid: its process id)
     runs/<timestamp>/metrics.json     metrics computed from the bag
-    runs/<timestamp>/trajectory.png   field, legs and flown trajectory
+    runs/<timestamp>/trajectory.png   field, legs and flown trajectory (unless --no-plot)
 
 Two modes:
 
@@ -40,6 +40,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from ament_index_python.packages import get_package_prefix, PackageNotFoundError
@@ -336,7 +337,7 @@ def run(args: argparse.Namespace) -> int:
         rclpy.try_shutdown()
     wall = time.monotonic() - t0
     print(f'mission outcome: {outcome} ({wall:.1f} s wall)', flush=True)
-    return report(run_dir, bag_dir, graph, topic_names(remaps))
+    return report(run_dir, bag_dir, graph, topic_names(remaps), plot=not args.no_plot)
 
 
 def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, simulator: bool,
@@ -384,10 +385,10 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
     return 'timeout'
 
 
-def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None = None) -> int:
-    """Compute metrics and plots from the recording; return the exit status."""
+def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None = None,
+           plot: bool = True) -> int:
+    """Compute metrics (and the plot) from the recording; return the exit status."""
     from debris_mission.metrics import compute_metrics, format_table
-    from debris_mission.plots import plot_trajectory
 
     if not (bag_dir / 'metadata.yaml').exists():
         print(f'error: no finished recording in {bag_dir}: recorder said: '
@@ -399,9 +400,12 @@ def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None
         print(f'error: {exc}', file=sys.stderr)
         return EXIT_FAILED
     (run_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2, sort_keys=True) + '\n')
-    plot_trajectory(bag_dir, run_dir / 'trajectory.png', topics)
+    written = [run_dir / 'metrics.json']
+    if plot:
+        from debris_mission.plots import plot_trajectory  # matplotlib: slow to import
+        written.append(plot_trajectory(bag_dir, run_dir / 'trajectory.png', topics))
     print(format_table(metrics))
-    print(f'wrote {run_dir / "metrics.json"}, {run_dir / "trajectory.png"}, {bag_dir}')
+    print(f'wrote {", ".join(str(p) for p in written)}, {bag_dir}')
     return EXIT_OK if metrics.get('success') else EXIT_FAILED
 
 
@@ -430,6 +434,8 @@ def main(argv: list[str] | None = None) -> int:
                        help='nodes on the system clock, no /clock (default with --no-sim)')
     parser.add_argument('--respawn', action='append', default=[], metavar='NODE',
                         help='restart this graph node if its process dies (repeatable)')
+    parser.add_argument('--no-plot', dest='no_plot', action='store_true',
+                        help='do not draw trajectory.png (metrics only)')
     args = parser.parse_args(argv)
     args.out_is_parent = args.run_dir is None
     if args.run_dir is not None:
@@ -438,6 +444,9 @@ def main(argv: list[str] | None = None) -> int:
     if error:
         print(f'mission: error: {error}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    # SIGTERM, like SIGINT, stops the graph cleanly (signal handlers: main thread only).
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _interrupt) if in_main else None
     try:
         return run(args)
     except (UserError, WorldError) as exc:
@@ -445,6 +454,13 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return EXIT_FAILED
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def resolve_mode(args: argparse.Namespace) -> str:

@@ -77,11 +77,13 @@ def polygon_order(points: np.ndarray) -> np.ndarray:
     return order
 
 
-def tsp_order(points: np.ndarray, cost: np.ndarray | None = None) -> np.ndarray:
+def tsp_order(points: np.ndarray, cost: np.ndarray | None = None,
+              time_budget_s: float = TSP_TIME_BUDGET_S) -> np.ndarray:
     """Return the shortest closed tour through ``points`` (n, dim) as indices, from index 0.
 
     ``cost`` (n, n), symmetric, non-negative, finite, zero diagonal, replaces the
-    straight-line distances (see :func:`obstacle_cost_matrix`). The order is a cycle without
+    straight-line distances (see :func:`obstacle_cost_matrix`); ``time_budget_s`` bounds the
+    local search above :data:`TSP_EXACT_MAX_POINTS` points. The order is a cycle without
     the closing repetition and starts at point 0. Its direction is fixed so that equal tours
     compare equal: in 2D clockwise like the polygon tour (negative signed area), in 3D the
     direction whose second point has the smaller index.
@@ -106,7 +108,9 @@ def tsp_order(points: np.ndarray, cost: np.ndarray | None = None) -> np.ndarray:
     if n <= TSP_EXACT_MAX_POINTS:
         tour = fast_tsp.solve_tsp_exact(levels.tolist())
     else:
-        tour = fast_tsp.find_tour(levels.tolist(), duration_seconds=TSP_TIME_BUDGET_S,
+        if not (isinstance(time_budget_s, (int, float)) and time_budget_s > 0.0):
+            raise ValueError(f'time_budget_s must be a number > 0, got {time_budget_s!r}')
+        tour = fast_tsp.find_tour(levels.tolist(), duration_seconds=float(time_budget_s),
                                   stop_when_converged=True)
     order = np.asarray(tour, dtype=int)
     k = int(np.flatnonzero(order == 0)[0])
