@@ -75,12 +75,21 @@ def test_bag_holds_every_topic_of_the_contract_and_decodes(two_runs):
     assert np.all(np.isfinite(odom))
 
 
+def complete_time(run: Path) -> float:
+    metrics = yaml.safe_load((run / 'metrics.json').read_text())
+    return metrics['mission_time_s']
+
+
 def test_lockstep_is_deterministic(two_runs):
     _, runs = two_runs
-    a, b = odometry(runs[0] / 'bag'), odometry(runs[1] / 'bag')
-    # the initial odometry is re-sent until the graph is up: compare from the first step on
-    a, b = np.unique(a, axis=0), np.unique(b, axis=0)
-    assert a.shape == b.shape
+    assert complete_time(runs[0]) == complete_time(runs[1])
+    # the initial odometry is re-sent until the graph is up (np.unique drops the copies), and
+    # the chaser holds at the dock after COMPLETE until the launcher stops the graph: compare
+    # the flight up to the COMPLETE instant
+    t_end = complete_time(runs[0])
+    a, b = (np.unique(odometry(r / 'bag'), axis=0) for r in runs)
+    a, b = a[a[:, 0] <= t_end], b[b[:, 0] <= t_end]
+    assert len(a) > 100
     np.testing.assert_array_equal(a, b)
 
 

@@ -62,6 +62,7 @@ from debris_mission.metrics import (metrics_from_recording, path_length, Recordi
                                     StatusSample)
 from debris_queue.ordering import (mission_sequence, obstacle_cost_matrix, tour_cost,
                                    tour_length)
+from nmpc_controller.nmpc import NmpcSolver
 
 METHODS = ('apf', 'astar', 'apf_mpc')
 GRID_CELLS = 20  # the paper's 20 x 20 grid
@@ -238,19 +239,35 @@ def mission_order(world: World, params: MissionParams) -> list[int]:
                             apf_config=params.apf)
 
 
-def fly_apf_mpc(world: World, params: MissionParams,
-                order: list[int] | None = None) -> Flight:
-    """The mission graph (plan_leg + NMPC, a fresh solver) headless."""
+def fly_apf_mpc(world: World, params: MissionParams, order: list[int] | None = None,
+                solver: NmpcSolver | None = None) -> Flight:
+    """The mission graph (plan_leg + NMPC) headless.
+
+    ``solver``: an NmpcSolver of ``params.nmpc`` to reuse (it is ``reset()`` first); None
+    builds a fresh one, as a graph run starts a fresh node (bit-identical to the graph). A
+    reused solver keeps qpOASES' hot-start memory across ``reset()``: results then differ
+    from a fresh solver's by round-off (1e-15 m measured).
+    """
     order = mission_order(world, params) if order is None else order
-    return fly_mission(world, params, order=order, tracker=NmpcTracker(params, world.dim))
+    return fly_mission(world, params, order=order,
+                       tracker=NmpcTracker(params, world.dim, _reset(solver)))
 
 
 def fly_astar(world: World, params: MissionParams, order: list[int] | None = None,
-              grid: GridConfig | None = None) -> Flight:
-    """Grid A* legs (planned from the measured position) tracked by the mission's NMPC."""
+              grid: GridConfig | None = None, solver: NmpcSolver | None = None) -> Flight:
+    """Grid A* legs (planned from the measured position) tracked by the mission's NMPC.
+
+    ``solver`` as in :func:`fly_apf_mpc`.
+    """
     order = mission_order(world, params) if order is None else order
     return fly_mission(world, params, order=order, planner=GridAstar(world, grid),
-                       tracker=NmpcTracker(params, world.dim))
+                       tracker=NmpcTracker(params, world.dim, _reset(solver)))
+
+
+def _reset(solver: NmpcSolver | None) -> NmpcSolver | None:
+    if solver is not None:
+        solver.reset()
+    return solver
 
 
 @dataclass
@@ -444,20 +461,22 @@ def mission_lower_bound(flight: Flight, a_max_box: float) -> dict:
 
 def method_metrics(method: str, world: World, params: MissionParams,
                    order: list[int] | None = None, grid: GridConfig | None = None,
-                   paper_plan: PaperPlan | None = None) -> tuple[dict, Flight]:
+                   paper_plan: PaperPlan | None = None,
+                   solver: NmpcSolver | None = None) -> tuple[dict, Flight]:
     """Fly ``method`` (one of :data:`METHODS`) and return (metrics dict, flight).
 
     The metrics are ``flight_metrics`` (the keys of ``metrics.json``) plus
     ``delta_v_lower_bound`` (:func:`mission_lower_bound`) and, for ``apf``, ``paper_measure``
-    (:func:`paper_apf_measure`'s metrics); ``paper_plan`` reuses a :func:`paper_apf_plan`.
+    (:func:`paper_apf_measure`'s metrics); ``paper_plan`` reuses a :func:`paper_apf_plan`,
+    ``solver`` an NmpcSolver (see :func:`fly_apf_mpc`).
     """
     if method not in METHODS:
         raise ValueError(f'unknown method {method!r}; known: {list(METHODS)}')
     order = mission_order(world, params) if order is None else order
     if method == 'apf_mpc':
-        flight = fly_apf_mpc(world, params, order)
+        flight = fly_apf_mpc(world, params, order, solver)
     elif method == 'astar':
-        flight = fly_astar(world, params, order, grid)
+        flight = fly_astar(world, params, order, grid, solver)
     else:
         plan = paper_plan if paper_plan is not None else paper_apf_plan(world, params, order)
         flight = fly_paper_apf(world, params, order, plan)
@@ -500,10 +519,11 @@ def campaign_world(task: CampaignTask) -> dict:
     and ``plan_leg`` complete, and grid A* (``astar_feasible``: every leg found). Flights:
     ``apf_mpc``, ``astar`` (NMPC) and ``apf`` (paper APF + PD) in the polygon order, and
     ``apf_mpc`` in the ``tsp`` and ``tsp_obstacle`` orders (an order equal to an already
-    flown one reuses that flight: the loop is deterministic). Every NMPC flight builds its
-    own solver, as every graph run starts its own node: a reused solver keeps qpOASES'
-    hot-start memory across ``reset()`` (round-off differences of 1e-15 m measured), which
-    would make a world's result depend on the worlds its process flew before.
+    flown one reuses that flight: the loop is deterministic). The NMPC solver is built once
+    per world: the first flight (``apf_mpc`` in the polygon order) uses it fresh, so it is
+    bit-identical to a graph run; the later flights reuse it after ``reset()`` (round-off
+    differences only, see :func:`fly_apf_mpc`). A world's record depends on nothing but the
+    task, whichever process or machine evaluates it.
     """
     cpu0 = time.process_time()
     params = task.params
@@ -540,12 +560,13 @@ def campaign_world(task: CampaignTask) -> dict:
     if orders['polygon'] is None:
         orders['polygon'] = poly
 
+    solver = NmpcSolver(params.nmpc, world.dim)
     methods = {}
     flights: dict[tuple[int, ...], dict] = {}
     base = orders[params.ordering] if params.ordering in orders else poly
-    for method in METHODS:
+    for method in ('apf_mpc', 'astar', 'apf'):  # apf_mpc first: the fresh solver
         metrics, _ = method_metrics(method, world, params, base, task.grid,
-                                    paper if base == poly else None)
+                                    paper if base == poly else None, solver)
         methods[method] = _summary(metrics)
         if method == 'apf_mpc':
             flights[tuple(base)] = methods[method]
@@ -558,7 +579,8 @@ def campaign_world(task: CampaignTask) -> dict:
                  'planned_tour_length_m': tour_cost(cyc, cost)}
         key = tuple(order)
         if key not in flights and task.fly_orderings:
-            metrics, _ = method_metrics('apf_mpc', world, params, order, task.grid)
+            metrics, _ = method_metrics('apf_mpc', world, params, order, task.grid,
+                                        solver=solver)
             flights[key] = _summary(metrics)
         if key in flights:
             entry['flight'] = flights[key]

@@ -170,8 +170,22 @@ class BagTopic:
                                           for p in self.offered)
 
 
-def read_bag_topics(bag: str) -> tuple[str, dict[str, BagTopic], int, int]:
-    """Return (mcap path, topics, first log time ns, last log time ns) from the summary."""
+@dataclass
+class BagInfo:
+    """What the summary of the bag to play says."""
+
+    mcap_path: str
+    """The MCAP file."""
+    topics: dict[str, BagTopic]
+    """Topics by name."""
+    start_ns: int
+    """First log time, ns."""
+    end_ns: int
+    """Last log time, ns."""
+
+
+def read_bag_info(bag: str) -> BagInfo:
+    """Read the topics and the log-time range of a bag from its MCAP summary."""
     path = find_mcap_file(bag)
     try:
         with open(path, 'rb') as stream:
@@ -198,8 +212,21 @@ def read_bag_topics(bag: str) -> tuple[str, dict[str, BagTopic], int, int]:
         if entry.type_name != type_name:
             raise ValueError(f'{path}: topic {channel.topic} has two types')
         entry.count += counts.get(cid, 0)
-    stats = summary.statistics
-    return str(path), topics, int(stats.message_start_time), int(stats.message_end_time)
+    if summary.statistics.message_count == 0:
+        raise ValueError(f'{path}: the bag holds no message')
+    return BagInfo(str(path), topics, int(summary.statistics.message_start_time),
+                   int(summary.statistics.message_end_time))
+
+
+def playback_window(options: ReplayOptions, info: BagInfo) -> tuple[int, int]:
+    """Return the log-time range [start, end] (ns) that --start/--duration select."""
+    start = info.start_ns + int(round(options.start_s * NS_PER_S))
+    if start > info.end_ns:
+        raise ValueError(f'--start {options.start_s:g} s is after the end of the bag '
+                         f'({(info.end_ns - info.start_ns) / NS_PER_S:.3f} s)')
+    if options.duration_s is None:
+        return start, info.end_ns
+    return start, min(info.end_ns, start + int(round(options.duration_s * NS_PER_S)))
 
 
 def publisher_qos(offered: list[QosProfileRecord], latched: bool) -> QoSProfile:
@@ -256,22 +283,19 @@ def command_differences(old_bag: str, new_bag: str) -> dict:
 class ReplayNode(Node):
     """Publishes a bag's messages with their recorded timing (see the module docstring)."""
 
-    def __init__(self, options: ReplayOptions) -> None:
+    def __init__(self, options: ReplayOptions, info: BagInfo | None = None) -> None:
+        """Create the publishers (and the --odom-only bag); ``info`` defaults to the bag's."""
         super().__init__(NODE_NAME)
         self.options = options
-        self.mcap_path, self.topics, self.bag_start_ns, self.bag_end_ns = \
-            read_bag_topics(options.bag)
-        self.start_ns = self.bag_start_ns + int(round(options.start_s * NS_PER_S))
-        if self.start_ns > self.bag_end_ns:
-            raise ValueError(f'--start {options.start_s} s is after the end of the bag '
-                             f'({(self.bag_end_ns - self.bag_start_ns) / NS_PER_S:.3f} s)')
-        self.end_ns = (self.bag_end_ns if options.duration_s is None else
-                       min(self.bag_end_ns,
-                           self.start_ns + int(round(options.duration_s * NS_PER_S))))
+        info = info if info is not None else read_bag_info(options.bag)
+        self.mcap_path, self.topics = info.mcap_path, info.topics
+        self.bag_start_ns = info.start_ns
+        self.start_ns, self.end_ns = playback_window(options, info)
+        selected = select_topics(options, self.topics)
         remap = dict(options.remap)
         self.played: dict[str, str] = {}          # bag topic -> published topic
         self.publishers_by_topic = {}
-        for name in select_topics(options, self.topics):
+        for name in selected:
             topic = self.topics[name]
             try:
                 msg_type = message_class(topic.type_name)
@@ -523,8 +547,12 @@ def main(argv: list[str] | None = None) -> int:
     if '--ros-args' in argv:
         i = argv.index('--ros-args')
         argv, ros_args = argv[:i], argv[i:]
-    try:
+    try:   # every check that needs no middleware, before rclpy starts
         options = parse_options(argv)
+        info = read_bag_info(options.bag)
+        playback_window(options, info)
+        if not select_topics(options, info.topics):
+            raise ValueError('no topic of the bag is selected for playback')
     except ValueError as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr, flush=True)
         return EXIT_ERROR
@@ -535,7 +563,7 @@ def main(argv: list[str] | None = None) -> int:
     code = EXIT_OK
     try:
         try:
-            node = ReplayNode(options)
+            node = ReplayNode(options, info)
         except ValueError as exc:
             print(f'{PROG}: error: {exc}', file=sys.stderr, flush=True)
             return EXIT_ERROR

@@ -415,8 +415,9 @@ class NmpcSolver:
                 'ng': [self.n_obs] * n + [0],
                 'hpipm': {'mode': cfg.hpipm_mode, 'iter_max': 100},
                 'error_on_fail': False, 'print_problem': False}
+        # dense (condensed) QP, positive definite Hessian, no ramping (qpOASES' MPC preset)
         return 'qpoases', {'printLevel': 'none', 'sparse': False, 'hessian_type': 'posdef',
-                           'error_on_fail': False}
+                           'enableRamping': False, 'error_on_fail': False}
 
     def _sqp_options(self, x_all: ca.SX, param: ca.SX, g_all: ca.SX, hess: ca.DM) -> dict:
         """sqpmethod options: Gauss-Newton (constant) Hessian and the QP solver."""

@@ -13,9 +13,11 @@ arrived, which makes lockstep runs repeatable; ``sync_timeout_s`` (wall) bounds 
 
 Faults it survives (each counted, logged and reported on ``/nmpc/status`` and ``/diagnostics``):
 
-* odometry older than ``odom_timeout_s`` (wall): brake within the bounds on the state dead
-  reckoned from the last sample (double integrator over the outage), then hold zero thrust;
-  the NMPC resumes on the first fresh sample;
+* odometry older than ``odom_timeout_s`` of node time (ROS time: sim time when a clock is
+  published, else wall time; in lockstep the clock stops with the odometry, so nothing is
+  ever injected there): brake within the bounds on the state dead reckoned from the last
+  sample (double integrator over the elapsed node time), then hold zero thrust; the NMPC
+  resumes on the first fresh sample;
 * NaN/Inf or absurd odometry (``max_position_m``, ``max_speed_mps``): rejected, last good
   state kept; no command is ever computed from it and no NaN is ever published;
 * odometry time going backwards (a simulator reset): warm start and progress are dropped;
@@ -37,7 +39,7 @@ import numpy as np
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
-from debris_core.dynamics import DiscreteModel, double_integrator
+from debris_core.dynamics import double_integrator
 from debris_core.geometry import path_clearance
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
@@ -72,10 +74,12 @@ class NmpcNode(Node):
         reject_unknown_parameters(self)
         self._validate()
         self.solver = NmpcSolver(self.config, self.dim)
-        self.dead_reckoning = DiscreteModel(double_integrator(self.dim), self.config.dt)
+        self.dead_reckoning = double_integrator(self.dim)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.odom: tuple[int, np.ndarray, float] | None = None  # stamp ns, state, wall s
+        self.odom_received_ns = 0                               # node time of the last sample
+        self.stale_since_ns = 0                                 # node time dead reckoned to
         self.path: tuple[int, np.ndarray] | None = None         # stamp ns, points (m, map)
         self.status: dict[str, str] | None = None               # latest planner status
         self.centers = np.zeros((0, self.dim))                  # m, map frame
@@ -106,7 +110,9 @@ class NmpcNode(Node):
         self.create_subscription(DiagnosticArray, contract.MISSION_STATUS_TOPIC,
                                  self._on_mission_status, contract.LATCHED_QOS)
         self.work_gc = self.create_guard_condition(self._control_step)
-        self.watchdog = self.create_timer(self.config.dt, self._watchdog, clock=self.wall)
+        self.sync_timer = self.create_timer(self.config.dt, self._sync_watchdog,
+                                            clock=self.wall)
+        self.stale_timer = self.create_timer(self.config.dt, self._stale_watchdog)
         self.diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics,
                                             clock=self.wall)
         self.get_logger().info(
@@ -147,6 +153,7 @@ class NmpcNode(Node):
             self.get_logger().info('fresh odometry: NMPC resumes')
             self.stale_state = None
         self.odom = (stamp_ns, x, wall)
+        self.odom_received_ns = self.get_clock().now().nanoseconds
         self.pending = True
         self.wait_started = None
         self.work_gc.trigger()
@@ -257,27 +264,35 @@ class NmpcNode(Node):
             return True
         return False
 
-    def _watchdog(self) -> None:
-        """Wall-clock checks: a pending planner sync, and odometry that stopped coming."""
-        if self.odom is None:
-            return
-        _, x, wall_in = self.odom
+    def _sync_watchdog(self) -> None:
+        """Wall clock: while waiting for the planner, re-evaluate the sync time-out."""
         if self.pending:
-            self.work_gc.trigger()  # waiting for the planner: re-evaluate the sync time-out
+            self.work_gc.trigger()
+
+    def _stale_watchdog(self) -> None:
+        """Node clock: brake on dead reckoning when odometry stopped coming."""
+        if self.odom is None or self.pending:
             return
-        if time.perf_counter() - wall_in < self.odom_timeout:
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns - self.odom_received_ns < self.odom_timeout * 1e9:
             return
         if self.stale_state is None:
             self.get_logger().error(f'odometry stale for more than {self.odom_timeout} s: '
                                     f'braking on dead reckoning')
-            self.stale_state = x.copy()
+            self.stale_state = self.odom[1].copy()
+            self.stale_since_ns = self.odom_received_ns
         self.counters['stale_periods'] += 1
+        # dead reckon over the node time elapsed since the last propagation, last command held
+        elapsed = (now_ns - self.stale_since_ns) * 1e-9
+        if elapsed > 0.0:
+            a_d, b_d = self.dead_reckoning.discretize(elapsed)
+            self.stale_state = a_d @ self.stale_state + b_d @ self.u_prev
+            self.stale_since_ns = now_ns
         v = self.stale_state[self.dim:]
         if np.linalg.norm(v) > STOPPED_SPEED_MPS:
             u = np.clip(-v / self.config.dt, -self.config.a_max, self.config.a_max)
         else:
             u = np.zeros(self.dim)
-        self.stale_state = self.dead_reckoning.step(self.stale_state, u)
         self.u_prev = u
         stamp = self.get_clock().now().to_msg()
         self.cmd_pub.publish(convert.accel_msg(u, stamp, self.frame_id))

@@ -1,0 +1,358 @@
+"""Table I of the paper reproduced on the default world: paper APF vs grid A* vs APF-MPC.
+
+Run as ``python bench/paper_bench.py`` (``make bench-paper``); this is a measurement, not a
+test. The three methods of ``debris_mission.baselines`` fly ``config/default_world.yaml`` in
+the headless mission loop (the graph's cores, no DDS) in the paper's polygon order, with the
+parameters of ``config/mission.yaml``:
+
+* ``apf``: the paper's potential planner alone, measured as the paper measures it (the path's
+  points read as a trajectory sampled every 0.1 s) and flown by a saturated PD tracker;
+* ``astar``: grid A* (20 x 20 cells, string-pulled) flown by the mission's NMPC;
+* ``apf_mpc``: the integrated APF-MPC of the mission graph (bit-identical to a graph run).
+
+Writes ``bench/results/paper_table.json`` (``{"world", "methods": {"apf", "astar",
+"apf_mpc"}, "delta_v_lower_bound_mps"}``, metric names as in ``metrics.json``), prints the
+table, and draws the counterparts of the paper's figures 1-8 into ``bench/results/figures``.
+"""
+from __future__ import annotations
+
+import os
+
+for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_var, '1')
+
+import argparse  # noqa: E402
+import datetime  # noqa: E402
+import json  # noqa: E402
+from pathlib import Path  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Circle, Rectangle  # noqa: E402
+import numpy as np  # noqa: E402
+
+from apf_planner.apf import path_is_clear, plan_leg  # noqa: E402
+from debris_core.world import load_world, World  # noqa: E402
+from debris_mission.baselines import (GridAstar, GridConfig, method_metrics,  # noqa: E402
+                                      mission_order, paper_apf_measure, paper_apf_plan)
+from debris_mission.headless import load_mission_params  # noqa: E402
+from debris_queue.ordering import mission_sequence, tour_length  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+RESULT_PATH = REPO / 'bench' / 'results' / 'paper_table.json'
+FIGURE_DIR = REPO / 'bench' / 'results' / 'figures'
+DPI = 130
+FIELD_IN = (7.0, 6.6)  # inches, one field plot
+OBSTACLE = {'facecolor': '0.6', 'edgecolor': '0.3', 'alpha': 0.5, 'linewidth': 1.0}
+INFLUENCE = {'fill': False, 'edgecolor': '0.6', 'linestyle': ':', 'linewidth': 0.8}
+DOCK = {'marker': 's', 's': 110, 'color': 'hotpink', 'edgecolor': 'k', 'zorder': 6}
+TARGET = {'marker': 'o', 's': 45, 'color': 'tab:blue', 'zorder': 5}
+COLUMNS = (('apf_paper', 'paper APF (paper measure)'), ('apf', 'paper APF + PD (flown)'),
+           ('astar', 'grid A* + NMPC'), ('apf_mpc', 'APF-MPC (graph)'))
+ROWS = (  # (label, getter on a method's dict, format)
+    ('success', lambda m: m['success'], '{}'),
+    ('final state', lambda m: m['headless']['state'], '{}'),
+    ('targets visited', lambda m: f'{m["targets_visited"]}/{m["targets_total"]}', '{}'),
+    ('collisions (samples inside)', lambda m: m['collisions'], '{}'),
+    ('min clearance (m)', lambda m: m['min_clearance_m'], '{:.3f}'),
+    ('delta-v (m/s)', lambda m: m['delta_v_mps'], '{:.3f}'),
+    ('delta-v lower bound (m/s)', lambda m: m.get('delta_v_lower_bound', {}).get(
+        'delta_v_lower_bound_mps'), '{:.3f}'),
+    ('delta-v / bound', lambda m: _ratio(m), '{:.2f}'),
+    ('path length (m)', lambda m: m['paper']['path_length_m'], '{:.2f}'),
+    ('fuel = delta-v (m/s)', lambda m: m['paper']['fuel'], '{:.3f}'),
+    ('smoothness (m^2/s^4)', lambda m: m['paper']['smoothness'], '{:.4g}'),
+    ('total time (s)', lambda m: m['paper']['total_time_s'], '{:.1f}'),
+    ('max acceleration (m/s^2)', lambda m: m['paper']['max_acceleration_mps2'], '{:.4g}'),
+    ('max deceleration (m/s^2)', lambda m: m['paper']['max_deceleration_mps2'], '{:.4g}'),
+    ('waypoints', lambda m: m['paper']['waypoints'], '{}'),
+    ('total curvature (rad)', lambda m: m['paper']['total_curvature_rad'], '{:.2f}'),
+    ('compute per leg, median (s)', lambda m: _median(m['compute_time_per_leg_s']), '{:.3f}'),
+    ('compute per leg, max (s)', lambda m: max(m['compute_time_per_leg_s'] or [0.0]),
+     '{:.3f}'),
+    ('compute, whole mission (s)', lambda m: m['compute_time_mission_s'], '{:.2f}'),
+)
+
+
+def _ratio(m: dict):
+    bound = m.get('delta_v_lower_bound', {}).get('delta_v_lower_bound_mps')
+    return m['delta_v_mps'] / bound if bound else None
+
+
+def _median(values: list[float]):
+    return float(np.median(values)) if values else None
+
+
+def format_table(methods: dict) -> str:
+    """Markdown table: one column per method, the rows of :data:`ROWS`."""
+    head = '| metric | ' + ' | '.join(label for _, label in COLUMNS) + ' |'
+    lines = [head, '|---' * (len(COLUMNS) + 1) + '|']
+    for label, get, fmt in ROWS:
+        cells = []
+        for key, _ in COLUMNS:
+            try:
+                value = get(methods[key])
+            except (KeyError, TypeError):
+                value = None
+            cells.append('-' if value is None else fmt.format(value))
+        lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines)
+
+
+# ---------------------------------------------------------------- figures
+
+def _field(ax, world: World, obstacles: bool = True, influence: float | None = None,
+           labels: list[int] | None = None) -> None:
+    if obstacles:
+        for k, (c, r) in enumerate(zip(world.obstacle_centers, world.obstacle_radii)):
+            ax.add_patch(Circle(c[:2], r, label='obstacles' if k == 0 else None, **OBSTACLE))
+            if influence:
+                ax.add_patch(Circle(c[:2], r + influence,
+                                    label=f'influence d0 = {influence:g} m' if k == 0
+                                    else None, **INFLUENCE))
+    ax.scatter(world.targets[:, 0], world.targets[:, 1], label='targets', **TARGET)
+    ax.scatter([world.dock[0]], [world.dock[1]], label='dock', **DOCK)
+    if labels is not None:
+        for n, i in enumerate(labels, start=1):
+            p = world.targets[i]
+            ax.annotate(str(n), p[:2], textcoords='offset points', xytext=(6, 5),
+                        fontsize=11, fontweight='bold', color='tab:blue', zorder=7)
+    ax.set_xlim(-0.8, 10.0)
+    ax.set_ylim(-0.8, 10.0)
+    ax.set_aspect('equal', adjustable='box')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+
+
+def _label(i: int, n_points: int) -> str:
+    return 'dock' if i in (0, n_points - 1) else f'target {i}'
+
+
+def _save(fig: Figure, name: str, out_dir: Path) -> Path:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / name
+    fig.tight_layout()
+    fig.savefig(path, format='png', dpi=DPI)
+    return path
+
+
+def _new(size=FIELD_IN) -> tuple[Figure, object]:
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig, fig.add_subplot(1, 1, 1)
+
+
+def draw_figures(world: World, params, order: list[int], flights: dict, measure,
+                 plan, grid: GridAstar, out_dir: Path) -> list[Path]:
+    """The counterparts of the paper's figures 1-8 (see the README for the captions)."""
+    paths = []
+    tour = np.vstack([world.dock, world.targets[order], world.dock])
+    tsp = mission_sequence(world.dock, world.targets, 'tsp')
+    tsp_tour = np.vstack([world.dock, world.targets[tsp], world.dock])
+
+    # Fig. 1: polygon ordering (Algorithm 1), with the shortest tour for comparison
+    fig, ax = _new()
+    _field(ax, world, obstacles=False, labels=order)
+    ax.plot(tour[:, 0], tour[:, 1], '-', color='tab:purple', lw=2.0,
+            label=f'polygon order (paper), {tour_length(tour[:-1]):.2f} m')
+    ax.plot(tsp_tour[:, 0], tsp_tour[:, 1], '--', color='tab:green', lw=1.4,
+            label=f'shortest tour (tsp), {tour_length(tsp_tour[:-1]):.2f} m')
+    ax.set_title('Fig. 1: target queue ordering (numbers: polygon visiting order)')
+    ax.legend(loc='upper right', fontsize=8)
+    paths.append(_save(fig, 'fig1_polygon_order.png', out_dir))
+
+    # Fig. 2: one segment of the paper's APF (the first leg an obstacle blocks), with plan_leg
+    k = next((j for j in range(len(tour) - 1) if not path_is_clear(
+        tour[j:j + 2], world.obstacle_centers, world.obstacle_radii, 0.0)), 1)
+    fig, ax = _new()
+    _field(ax, world, influence=params.apf.influence_distance)
+    seg = plan.paths[k]
+    ax.plot(seg[:, 0], seg[:, 1], '-', color='tab:red', lw=2.0,
+            label='paper APF (plan_paper)' + ('' if plan.reached[k] else ': FAILED'))
+    own = plan_leg(tour[k], tour[k + 1], world.obstacle_centers, world.obstacle_radii,
+                   params.apf)
+    if own.reached:
+        ax.plot(own.path[:, 0], own.path[:, 1], '--', color='tab:orange', lw=1.5,
+                label='project planner (plan_leg)')
+    ax.scatter(*tour[k][:2], s=90, color='tab:green', zorder=8, label='segment start')
+    ax.scatter(*tour[k + 1][:2], s=90, facecolor='none', edgecolor='tab:red', lw=2,
+               zorder=8, label='segment goal')
+    ax.set_title(f'Fig. 2: APF segment {k + 1} ({_label(k, len(tour))} to '
+                 f'{_label(k + 1, len(tour))})')
+    ax.legend(loc='upper right', fontsize=8)
+    paths.append(_save(fig, 'fig2_apf_segment.png', out_dir))
+
+    # Fig. 3: the paper's APF over the whole tour (chained from waypoint to waypoint)
+    fig, ax = _new()
+    _field(ax, world, influence=params.apf.influence_distance, labels=order)
+    for j, (p, ok) in enumerate(zip(plan.paths, plan.reached)):
+        ax.plot(p[:, 0], p[:, 1], '-', color='tab:red' if ok else 'k', lw=1.8,
+                label=('paper APF legs' if j == 0 else None) if ok else
+                ('failed leg' if j == plan.legs_reached else None))
+        if not ok:
+            ax.scatter(*p[-1][:2], marker='x', s=120, color='k', zorder=9)
+            why = plan.reasons[j].split(' at ')[0].split(' (')[0]
+            ax.annotate(f'leg {j + 1}: {why}', p[-1][:2], textcoords='offset points',
+                        xytext=(8, -14), fontsize=8)
+    ax.set_title(f'Fig. 3: paper APF, whole tour ({sum(plan.reached)}/{len(plan.reached)} '
+                 f'legs reach their goal)')
+    ax.legend(loc='upper right', fontsize=8)
+    paths.append(_save(fig, 'fig3_apf_full.png', out_dir))
+
+    # Fig. 4: APF-based trajectory alone (obstacles removed, as in the paper)
+    fig, ax = _new()
+    _field(ax, world, obstacles=False, labels=order)
+    mp = measure.path
+    ax.plot(mp[:, 0], mp[:, 1], '-', color='tab:blue', lw=1.8,
+            label='paper APF path (as measured)')
+    fx = flights['apf'].x
+    ax.plot(fx[:, 0], fx[:, 1], ':', color='tab:cyan', lw=1.6, label='paper APF + PD (flown)')
+    ax.set_title('Fig. 4: APF-based trajectory')
+    ax.legend(loc='upper right', fontsize=8)
+    paths.append(_save(fig, 'fig4_apf_trajectory.png', out_dir))
+
+    # Fig. 5: APF-MPC trajectory (obstacles removed, as in the paper)
+    mpc = flights['apf_mpc']
+    fig, ax = _new()
+    _field(ax, world, obstacles=False, labels=order)
+    for j, leg in enumerate(mpc.legs):
+        ax.plot(leg[:, 0], leg[:, 1], '--', color='tab:orange', lw=1.0,
+                label='planned legs (plan_leg)' if j == 0 else None)
+    ax.plot(mpc.x[:, 0], mpc.x[:, 1], '-', color='tab:red', lw=1.8, label='APF-MPC (flown)')
+    ax.set_title('Fig. 5: integrated APF-MPC trajectory')
+    ax.legend(loc='upper right', fontsize=8)
+    paths.append(_save(fig, 'fig5_apf_mpc_trajectory.png', out_dir))
+
+    # Fig. 6: APF-MPC in the field, and its speed / acceleration against the thruster bound
+    fig = Figure(figsize=(13.0, 6.2))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 2, 1)
+    _field(ax, world, labels=order)
+    ax.plot(mpc.x[:, 0], mpc.x[:, 1], '-', color='tab:red', lw=1.8, label='APF-MPC (flown)')
+    ax.legend(loc='upper right', fontsize=8)
+    ax.set_title('APF-MPC among the obstacles')
+    ax1 = fig.add_subplot(2, 2, 2)
+    d = world.dim
+    for name, f, style in (('APF-MPC', mpc, '-'), ('A* + NMPC', flights['astar'], '--'),
+                           ('paper APF + PD', flights['apf'], ':')):
+        ax1.plot(f.t, np.linalg.norm(f.x[:, d:], axis=1), style, lw=1.3, label=name)
+    ax1.axhline(params.v_cruise_mps, color='0.5', lw=0.8, ls='-.', label='v_cruise')
+    ax1.set_ylabel('speed [m/s]')
+    ax1.grid(True, alpha=0.5)
+    ax1.legend(fontsize=8, loc='upper right')
+    ax2 = fig.add_subplot(2, 2, 4, sharex=ax1)
+    for name, f, style in (('APF-MPC', mpc, '-'), ('A* + NMPC', flights['astar'], '--'),
+                           ('paper APF + PD', flights['apf'], ':')):
+        if len(f.cmd_t):
+            ax2.plot(f.cmd_t, np.abs(f.cmd_u).max(axis=1), style, lw=1.0, label=name)
+    ax2.axhline(params.a_max, color='k', lw=0.8, ls='-.', label='a_max per axis')
+    ax2.set_xlabel('t [s]')
+    ax2.set_ylabel('max_i |a_i| [m/s^2]')
+    ax2.grid(True, alpha=0.5)
+    ax2.legend(fontsize=8, loc='upper right')
+    fig.suptitle('Fig. 6: APF-MPC trajectory, speed and thruster use')
+    paths.append(_save(fig, 'fig6_apf_mpc_profiles.png', out_dir))
+
+    # Fig. 7: A* on the 20 x 20 grid for the same segment (raw cell path and string-pulled)
+    fig, ax = _new()
+    cell = grid.cell
+    for c, free in zip(grid.cell_centers, grid.free):
+        if not free:
+            ax.add_patch(Rectangle(c[:2] - cell / 2, cell, cell, facecolor='tab:red',
+                                   alpha=0.15, edgecolor='none'))
+    for i in range(grid.cfg.cells + 1):
+        v = grid.origin[0] + i * cell
+        ax.axvline(v, color='0.85', lw=0.5)
+        ax.axhline(grid.origin[1] + i * cell, color='0.85', lw=0.5)
+    _field(ax, world)
+    raw = GridAstar(world, GridConfig(smooth=False))(tour[k], tour[k + 1],
+                                                     world.obstacle_centers,
+                                                     world.obstacle_radii)
+    smooth = grid(tour[k], tour[k + 1], world.obstacle_centers, world.obstacle_radii)
+    if raw.path is not None:
+        ax.plot(raw.path[:, 0], raw.path[:, 1], '.-', color='0.3', lw=1.0, ms=4,
+                label='A* cell path')
+    if smooth.path is not None:
+        ax.plot(smooth.path[:, 0], smooth.path[:, 1], '-', color='tab:red', lw=2.0,
+                label='A* string-pulled (flown)')
+    ax.scatter(*tour[k][:2], s=90, color='tab:green', zorder=8, label='start')
+    ax.scatter(*tour[k + 1][:2], s=90, color='tab:red', zorder=8, label='goal')
+    ax.set_title(f'Fig. 7: grid A* ({grid.cfg.cells} x {grid.cfg.cells} cells of '
+                 f'{cell:.2f} m; shaded: removed), segment {k + 1}')
+    ax.legend(loc='upper right', fontsize=8)
+    paths.append(_save(fig, 'fig7_astar_segment.png', out_dir))
+
+    # Fig. 8: A* legs over the whole tour, flown by the NMPC
+    ast = flights['astar']
+    fig, ax = _new()
+    _field(ax, world, labels=order)
+    for j, leg in enumerate(ast.legs):
+        ax.plot(leg[:, 0], leg[:, 1], '--', color='tab:orange', lw=1.0,
+                label='A* legs (string-pulled)' if j == 0 else None)
+    ax.plot(ast.x[:, 0], ast.x[:, 1], '-', color='tab:red', lw=1.8, label='A* + NMPC (flown)')
+    ax.set_title('Fig. 8: grid A* over the whole tour, flown by the NMPC')
+    ax.legend(loc='upper right', fontsize=8)
+    paths.append(_save(fig, 'fig8_astar_full.png', out_dir))
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--world', default=str(REPO / 'config' / 'default_world.yaml'))
+    parser.add_argument('--params', default=str(REPO / 'config' / 'mission.yaml'))
+    parser.add_argument('--out', default=str(RESULT_PATH))
+    parser.add_argument('--figures', default=str(FIGURE_DIR))
+    args = parser.parse_args(argv)
+    world = load_world(args.world)
+    params = load_mission_params(args.params)
+    order = mission_order(world, params)
+    plan = paper_apf_plan(world, params, order)
+    methods, flights = {}, {}
+    for name in ('apf_mpc', 'astar', 'apf'):
+        metrics, flight = method_metrics(name, world, params, order, paper_plan=plan)
+        head = metrics['headless']
+        metrics['compute_time_per_leg_s'] = head['compute_time_per_leg_s']
+        metrics['compute_time_mission_s'] = head['compute_time_mission_s']
+        methods[name], flights[name] = metrics, flight
+    measure = paper_apf_measure(world, params, order, plan=plan)
+    paper = dict(measure.metrics)
+    paper['compute_time_per_leg_s'] = paper['headless']['compute_time_per_leg_s']
+    paper['compute_time_mission_s'] = paper['headless']['compute_time_mission_s']
+    methods['apf']['paper_measure'] = paper
+    table_methods = dict(methods, apf_paper=paper)
+    result = {
+        'world': str(Path(args.world).resolve().relative_to(REPO))
+        if Path(args.world).resolve().is_relative_to(REPO) else str(args.world),
+        'order': [world.target_names[i] for i in order],
+        'methods': {k: methods[k] for k in ('apf', 'astar', 'apf_mpc')},
+        'delta_v_lower_bound_mps':
+            methods['apf_mpc']['delta_v_lower_bound']['delta_v_lower_bound_mps'],
+        'delta_v_lower_bound_note': 'rest-to-rest bound summed over the legs APF-MPC flew '
+                                    '(its flown leg lengths and times), |a| <= a_max sqrt(dim)',
+        'grid': {'cells': GridConfig().cells, 'smooth': GridConfig().smooth},
+        'machine': {'python': sys.version.split()[0], 'platform': platform.platform(),
+                    'cpus': os.cpu_count()},
+        'date': datetime.datetime.now().isoformat(timespec='seconds'),
+    }
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1, default=float) + '\n')
+    grid = GridAstar(world, GridConfig())
+    figures = draw_figures(world, params, order, flights, measure, plan, grid,
+                           Path(args.figures))
+    print(f'Table I on {result["world"]} (order: dock -> {" -> ".join(result["order"])} '
+          f'-> dock)\n')
+    print(format_table(table_methods))
+    print(f'\ndelta-v lower bound (APF-MPC legs): {result["delta_v_lower_bound_mps"]:.3f} m/s')
+    print(f'wrote {out}')
+    for p in figures:
+        print(f'wrote {p}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
