@@ -418,7 +418,11 @@ class ReplayNode(Node):
                 self.recorder.write(self.played[name], data, now, now)
 
     def play_once(self) -> bool:
-        """Play [start, end] once with the recorded timing; False if stopped early."""
+        """Play [start, end] once with the recorded timing; False if stopped early.
+
+        Playback ends with the last selected message (with --loop, the next round starts
+        right after it).
+        """
         rate = self.options.rate
         names = list(self.played)
         latched = [n for n in names if self.topics[n].latched]
@@ -441,8 +445,7 @@ class ReplayNode(Node):
                 if not self._sleep_until(due, t0_wall, self.start_ns, clock):
                     return False
                 self._publish(channel.topic, message.data)
-            end_wall = t0_wall + int((self.end_ns - self.start_ns) / rate)
-            return self._sleep_until(end_wall, t0_wall, self.start_ns, clock)
+        return rclpy.ok()   # ends with the last message played, as ros2 bag play does
 
     def wait_for_acks(self) -> None:
         """Give reliable subscribers up to ACK_TIMEOUT_S to acknowledge the last messages."""
