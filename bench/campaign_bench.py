@@ -14,7 +14,8 @@ the machine's cores; ``dask``, a ``dask.distributed`` client, on a ``LocalCluste
 ``--workers`` single-threaded processes or on an existing scheduler (``--dask-address``),
 which is how a campaign of 10^5 worlds goes to many machines. Both run the same picklable
 task per world and give identical records (a world's result depends only on its seed and
-index). Writes ``bench/results/campaign.json`` and prints the tables.
+index). Writes ``bench/results/campaign.json`` (aggregates) and
+``bench/results/campaign_worlds.json`` (one record per world) and prints the tables.
 """
 from __future__ import annotations
 
@@ -47,6 +48,7 @@ from debris_queue.ordering import polygon_order, tour_length, tsp_order  # noqa:
 
 REPO = Path(__file__).resolve().parents[1]
 RESULT_PATH = REPO / 'bench' / 'results' / 'campaign.json'
+DETAILS_PATH = REPO / 'bench' / 'results' / 'campaign_worlds.json'
 DEFAULT_WORLDS = 500
 DEFAULT_SEED = 1
 # Targets and spheres per world: 4 and 6, not the default world's 6 and 9. Measured on this
@@ -327,6 +329,8 @@ def main(argv: list[str] | None = None) -> int:
                         help='random sets per size in the tour-length study (0: skip)')
     parser.add_argument('--params', default=str(REPO / 'config' / 'mission.yaml'))
     parser.add_argument('--out', default=str(RESULT_PATH))
+    parser.add_argument('--details', default=str(DETAILS_PATH),
+                        help="per-world records (compact JSON); '' to skip")
     parser.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
     if args.worlds < 1:
@@ -357,13 +361,18 @@ def main(argv: list[str] | None = None) -> int:
         'machine': {'python': sys.version.split()[0], 'platform': platform.platform(),
                     'cpus': os.cpu_count()},
         'date': datetime.datetime.now().isoformat(timespec='seconds'),
-        'worlds_detail': records,
     }
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1) + '\n')
     print(format_tables(result))
     print(f'\nwrote {out}')
+    if args.details:
+        details = Path(args.details)
+        details.parent.mkdir(parents=True, exist_ok=True)
+        details.write_text(json.dumps({'worlds': args.worlds, 'seed': args.seed,
+                                       'records': records}, separators=(',', ':')) + '\n')
+        print(f'wrote {details}')
     return 0
 
 

@@ -55,6 +55,10 @@ nmpc_controller:
     sync_with_planner: true
     sync_timeout_s: 5.0       # s wall
     odom_reliability: reliable
+    # s of node time (sim time here): brake on dead reckoning after this long without
+    # odometry. It must exceed the 2 s step: /clock ticks 2 s ahead just before each
+    # odometry sample, and a brake command would then answer the simulator instead of the NMPC
+    odom_timeout_s: 10.0
     nmpc:
       model: clohessy_wiltshire   # prediction model; double_integrator = model mismatch
       mean_motion: 0.0011189625420927217   # rad/s, as the plant (0 for double_integrator)

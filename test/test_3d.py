@@ -151,12 +151,14 @@ def test_short_3d_cw_mission_through_the_graph(tmp_path):
     world.write_text(yaml.safe_dump(SMALL_3D_WORLD))
     run = tmp_path / 'run'
     code = mission_main(['--world', str(world), '--params', str(LEO_MISSION),
-                         '--run-dir', str(run), '--timeout', '300'])
+                         '--run-dir', str(run), '--timeout', '180'])
     metrics = json.loads((run / 'metrics.json').read_text())
     assert code == 0, metrics
     assert metrics['success'] is True and metrics['collisions'] == 0
     assert metrics['targets_visited'] == metrics['targets_total'] == 2
     assert metrics['min_clearance_m'] > 0.0
+    # measured: 1406 s, 2.23 m/s (a flight disturbed by foreign commands took 4100 s, 24.8 m/s)
+    assert metrics['mission_time_s'] < 2000.0 and metrics['delta_v_mps'] < 4.0
     assert (run / 'trajectory.png').stat().st_size > 0
     params = yaml.safe_load((run / 'params.yaml').read_text())
     assert params['chaser_sim']['ros__parameters']['dim'] == 3

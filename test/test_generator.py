@@ -98,7 +98,8 @@ def test_bad_config_names_the_field(kwargs, field):
 
 
 def test_impossible_request_is_a_clear_error():
-    cfg = GeneratorConfig(n_obstacles=60, radius_range_m=(1.0, 1.5), max_attempts=50)
+    cfg = GeneratorConfig(n_obstacles=60, radius_range_m=(1.0, 1.5), max_attempts=20,
+                          max_redraws=3)
     with pytest.raises(ValueError, match='cannot place sphere'):
         generate_world(0, 0, cfg)
     with pytest.raises(ValueError, match='seed'):

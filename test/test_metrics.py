@@ -15,8 +15,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 from debris_mission.analyze import main as analyze_main
 from debris_mission.bag import BagWriter
 from debris_mission.metrics import (compute_metrics, format_table, held_delta_v,
-                                    load_recording, smoothness, total_curvature)
-from debris_mission.plots import plot_trajectory
+                                    load_recording, Recording, smoothness, total_curvature)
+from debris_mission.plots import (clearance, plot_clearance, plot_solve_time,
+                                  plot_speed_accel, plot_trajectory)
 
 WALL0_NS = 1_700_000_000_000_000_000   # ns, log time of sim time 0
 WALL_RATE = 2.0                        # wall seconds per sim second in the synthetic runs
@@ -322,3 +323,64 @@ def test_bad_bags_give_one_line_errors(tmp_path, capsys):
     assert analyze_main([str(tmp_path / 'missing')]) == 2
     err = capsys.readouterr().err
     assert err.startswith('analyze: error:') and err.count('\n') == 1
+
+
+# --- the plots a person looks at, and the comparison of several runs -----------------------
+
+PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
+
+
+def test_analyze_writes_the_time_plots_from_one_decoding(square_bag, tmp_path, capsys):
+    out = tmp_path / 'report'
+    assert analyze_main([str(square_bag), '--out', str(out), '--a-max', '0.5']) == 0
+    for name in ('trajectory.png', 'speed_accel.png', 'solve_time.png', 'clearance.png'):
+        data = (out / name).read_bytes()
+        assert data[:8] == PNG_MAGIC and len(data) > 10_000, name
+    assert 'speed_accel.png' in capsys.readouterr().out
+
+
+def test_clearance_is_the_distance_to_the_nearest_surface(line_bag):
+    rec = load_recording(line_bag)
+    x = 0.5 * A * (np.arange(N) * DT) ** 2
+    expected = np.minimum(np.hypot(x - SPHERE_IN[0][0], SPHERE_IN[0][1]) - SPHERE_IN[1],
+                          np.hypot(x - SPHERE_FAR[0][0], SPHERE_FAR[0][1]) - SPHERE_FAR[1])
+    np.testing.assert_allclose(clearance(rec), expected, rtol=0, atol=1e-12)
+    assert clearance(Recording()).shape == (0,)
+
+
+def test_plots_of_an_empty_recording_say_so_instead_of_failing(tmp_path):
+    rec = Recording()
+    for plot, name in ((plot_speed_accel, 'sa.png'), (plot_solve_time, 'st.png'),
+                       (plot_clearance, 'cl.png')):
+        assert plot(rec, tmp_path / name).read_bytes()[:8] == PNG_MAGIC
+    with pytest.raises(ValueError, match='a_max'):
+        plot_speed_accel(rec, tmp_path / 'x.png', a_max=0.0)
+
+
+def test_compare_tabulates_the_same_metrics_side_by_side(line_bag, square_bag, tmp_path,
+                                                         capsys):
+    out = tmp_path / 'cmp'
+    assert analyze_main(['--compare', str(line_bag), str(square_bag), '--out', str(out)]) == 0
+    table = capsys.readouterr().out
+    runs = json.loads((out / 'comparison.json').read_text())['runs']
+    assert [r['metrics'] for r in runs] == [json.loads(json.dumps(compute_metrics(b)))
+                                            for b in (line_bag, square_bag)]
+    labels = [r['label'] for r in runs]
+    assert labels[0].endswith('/line') and labels[1].endswith('/square')
+    header = table.splitlines()[0]
+    assert header.split()[0] == 'mission' and labels[0] in header and labels[1] in header
+    row = next(line for line in table.splitlines() if line.startswith('path length'))
+    assert row.split()[2:4] == [f'{0.5 * A * ((N - 1) * DT) ** 2:.6g}', f'{4 * SIDE:.6g}']
+    assert (out / 'comparison_trajectories.png').read_bytes()[:8] == PNG_MAGIC
+    assert analyze_main(['--compare', str(line_bag), str(square_bag), '--out', str(out),
+                         '--require-success']) == 1     # the line run did not succeed
+
+
+def test_analyze_argument_errors_are_one_line(line_bag, tmp_path, capsys):
+    for args in (['--compare', str(line_bag), '--out', str(tmp_path)],
+                 [str(line_bag), '--compare', str(line_bag), str(line_bag)],
+                 ['--compare', str(line_bag), str(line_bag)],
+                 [str(line_bag), '--a-max', '0']):
+        assert analyze_main(args) == 2, args
+        err = capsys.readouterr().err
+        assert err.startswith('analyze: error:') and err.count('\n') == 1, err

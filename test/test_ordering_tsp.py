@@ -44,11 +44,9 @@ def test_convex_polygon_is_visited_around_its_hull_clockwise():
     pts = np.column_stack([np.cos(ang), np.sin(ang)]) * 3.0 + 5.0
     order = tsp_order(pts)
     seq = ang[order]
-    # clockwise: the angle decreases (mod 2 pi) from each point to the next
+    # hull order, clockwise: the angle decreases (mod 2 pi) step by step over exactly one turn
     steps = np.mod(seq - np.roll(seq, -1), 2.0 * np.pi)
-    assert np.all(steps < np.pi)
-    hull = 2.0 * np.pi * 3.0
-    assert tour_length(pts[order]) < hull  # a chord polygon is shorter than the circle
+    assert steps.sum() == pytest.approx(2.0 * np.pi)
 
 
 def test_large_set_uses_the_heuristic_and_beats_the_polygon():

@@ -38,6 +38,7 @@ class PlannerNode(Node):
         self.capture_speed = self.declare_parameter('capture_speed_mps', 0.05).value
         self.odom_reliability = self.declare_parameter('odom_reliability', 'reliable').value
         self.max_position = self.declare_parameter('max_position_m', 1.0e5).value
+        self.min_status_subscribers = self.declare_parameter('min_status_subscribers', 0).value
         self.max_speed = self.declare_parameter('max_speed_mps', 100.0).value
         self.apf = declare_config(self, 'apf', ApfConfig)
         reject_unknown_parameters(self)
@@ -46,6 +47,7 @@ class PlannerNode(Node):
         self.tour: np.ndarray | None = None        # (n_legs + 1, dim), m, map frame
         self.centers = np.zeros((0, self.dim))     # m, map frame
         self.radii = np.zeros(0)                   # m
+        self.obstacles_received = False            # no leg is planned before the spheres
         self.frame_id = 'map'
         self.odom: tuple[int, np.ndarray] | None = None   # (stamp ns, state)
         self.leg = 0
@@ -75,6 +77,8 @@ class PlannerNode(Node):
             raise ValueError('parameter capture_speed_mps: must be a finite number > 0')
         if self.odom_reliability not in ('reliable', 'best_effort'):
             raise ValueError("parameter odom_reliability: must be 'reliable' or 'best_effort'")
+        if self.min_status_subscribers < 0:
+            raise ValueError('parameter min_status_subscribers: must be >= 0')
         for name in ('max_position', 'max_speed'):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
                 raise ValueError(f'parameter {name}: must be a finite number > 0')
@@ -105,6 +109,8 @@ class PlannerNode(Node):
             self.centers, self.radii = convert.obstacles_from_markers(msg, self.dim)
         except ValueError as exc:
             self.get_logger().error(f'rejected {contract.OBSTACLES_TOPIC}: {exc}')
+            return
+        self.obstacles_received = True
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
@@ -127,8 +133,11 @@ class PlannerNode(Node):
         if self.odom is None:
             return
         stamp_ns, x = self.odom
-        if self.tour is not None and self.state not in (contract.STATE_COMPLETE,
-                                                        contract.STATE_FAILED):
+        if self.state == contract.STATE_WAITING and (
+                self.status_pub.get_subscription_count() < self.min_status_subscribers):
+            return  # the status consumers (NMPC, recorder) are not matched yet
+        if self.tour is not None and self.obstacles_received and self.state not in (
+                contract.STATE_COMPLETE, contract.STATE_FAILED):
             self._advance_mission(stamp_ns, x)
         self._publish_status(stamp_ns)
 

@@ -6,7 +6,8 @@ Modes:
   answering the current odometry (its ``header.stamp`` equals the odometry stamp) has arrived,
   or when ``lockstep_timeout_s`` of wall time passed without it. Runs go as fast as the graph
   computes and are repeatable. The clock does not start before ``min_odom_subscribers``
-  subscribers are matched on the odometry topic and the first command has arrived; until
+  subscribers are matched on the odometry topic (``min_clock_subscribers`` on /clock: the
+  recorder among them, so nothing is lost) and the first command has arrived; until
   then the initial odometry is re-sent every ``start_resend_period_s`` (wall).
 * ``realtime``: one step per ``dt`` of wall time with the latest command.
 
@@ -50,6 +51,7 @@ class SimNode(Node):
         self.lockstep_timeout = self.declare_parameter('lockstep_timeout_s', 2.0).value
         self.command_timeout = self.declare_parameter('command_timeout_s', 0.5).value
         self.min_subscribers = self.declare_parameter('min_odom_subscribers', 1).value
+        self.min_clock_subscribers = self.declare_parameter('min_clock_subscribers', 0).value
         self.resend_period = self.declare_parameter('start_resend_period_s', 0.5).value
         self.max_sim_time = self.declare_parameter('max_sim_time_s', 0.0).value
         self.frame_id = self.declare_parameter('frame_id', 'map').value
@@ -101,8 +103,9 @@ class SimNode(Node):
             if len(value) != self.dim or not np.all(np.isfinite(value)):
                 raise ValueError(f'parameter {name}: must be {self.dim} finite numbers, '
                                  f'got {value}')
-        if self.min_subscribers < 0:
-            raise ValueError('parameter min_odom_subscribers: must be >= 0')
+        if self.min_subscribers < 0 or self.min_clock_subscribers < 0:
+            raise ValueError('parameters min_odom_subscribers, min_clock_subscribers: '
+                             'must be >= 0')
         if not self.max_sim_time >= 0.0:
             raise ValueError('parameter max_sim_time_s: must be >= 0 (0 = no limit)')
 
@@ -131,7 +134,8 @@ class SimNode(Node):
     def _lockstep_watchdog(self) -> None:
         now = time.monotonic()
         if not self.started:
-            if self.odom_pub.get_subscription_count() < self.min_subscribers:
+            if (self.odom_pub.get_subscription_count() < self.min_subscribers
+                    or self.clock_pub.get_subscription_count() < self.min_clock_subscribers):
                 return
             if now - self.last_publish_wall >= self.resend_period:
                 self._publish()

@@ -13,7 +13,9 @@ obstacles by hand *between* the targets. :func:`generate_world` does the same re
 3. a sphere is kept only if it keeps ``obstacle_gap_m`` from every other sphere surface (no
    overlap: a passage of at least that width stays between any two spheres) and
    ``point_clearance_m`` between its surface and the dock and every target; otherwise it is
-   redrawn, up to ``max_attempts`` draws per sphere (then ``ValueError``).
+   redrawn, up to ``max_attempts`` draws per sphere; a world whose targets or spheres cannot
+   all be placed is drawn again from step 1 (from the same random stream, so still
+   reproducible), up to ``max_redraws`` times (then ``ValueError``).
 
 World ``index`` of campaign seed ``seed`` uses ``numpy.random.default_rng([seed, index])``,
 so a world does not depend on how many others are drawn or in which process. The result is
@@ -60,11 +62,13 @@ class GeneratorConfig:
     neighbours: int = 2
     """Each point's edges go to this many nearest points (the candidate edges for spheres)."""
     max_attempts: int = 200
-    """Draws per target or sphere before giving up with ValueError."""
+    """Draws per target or sphere before the whole world is redrawn."""
+    max_redraws: int = 50
+    """Whole-world redraws (same random stream) before giving up with ValueError."""
 
     def __post_init__(self) -> None:
         """Check every field; raise ValueError naming the field and the rule."""
-        for name in ('n_targets', 'n_obstacles', 'neighbours', 'max_attempts'):
+        for name in ('n_targets', 'n_obstacles', 'neighbours', 'max_attempts', 'max_redraws'):
             value = getattr(self, name)
             low = 0 if name == 'n_obstacles' else 1
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
@@ -110,9 +114,31 @@ def generate_world(seed: int, index: int = 0,
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
             raise ValueError(f'{name} must be an integer >= 0, got {value!r}')
     rng = np.random.default_rng([int(seed), int(index)])
+    problem = ''
+    for _ in range(cfg.max_redraws):
+        drawn = _draw(rng, cfg)
+        if isinstance(drawn, str):
+            problem = drawn
+            continue
+        dock, targets, centers, radii = drawn
+        data = {
+            'frame_id': 'map',
+            'dock': dock.tolist(),
+            'targets': [{'name': f'T{i + 1}', 'position': p.tolist()}
+                        for i, p in enumerate(targets)],
+            'obstacles': [{'name': f'O{j + 1}', 'position': c.tolist(), 'radius': r}
+                          for j, (c, r) in enumerate(zip(centers, radii))],
+        }
+        return parse_world(data, f'generated(seed={seed}, index={index})')
+    raise ValueError(f'generate_world(seed={seed}, index={index}): {problem} in '
+                     f'{cfg.max_attempts} draws, {cfg.max_redraws} times (too many or too '
+                     f'large objects for the field?)')
+
+
+def _draw(rng: np.random.Generator, cfg: GeneratorConfig):
+    """One try at a world: (dock, targets, centers, radii), or why it failed (a str)."""
     dim = cfg.dim
     dock = np.zeros(dim) if cfg.dock is None else np.array(cfg.dock, dtype=float)
-
     targets: list[np.ndarray] = []
     for i in range(cfg.n_targets):
         for _ in range(cfg.max_attempts):
@@ -122,12 +148,10 @@ def generate_world(seed: int, index: int = 0,
                 targets.append(p)
                 break
         else:
-            raise ValueError(f'generate_world(seed={seed}, index={index}): cannot place '
-                             f'target {i + 1} {cfg.min_target_separation_m:g} m from the others '
-                             f'in {cfg.max_attempts} draws (field too small?)')
+            return (f'cannot place target {i + 1} {cfg.min_target_separation_m:g} m from the '
+                    f'others')
     points = np.vstack([dock] + targets)
     edges = _neighbour_edges(points, cfg.neighbours)
-
     centers: list[np.ndarray] = []
     radii: list[float] = []
     for j in range(cfg.n_obstacles):
@@ -148,18 +172,8 @@ def generate_world(seed: int, index: int = 0,
             radii.append(radius)
             break
         else:
-            raise ValueError(f'generate_world(seed={seed}, index={index}): cannot place '
-                             f'sphere {j + 1} without overlap in {cfg.max_attempts} draws '
-                             f'(too many or too large spheres?)')
-    data = {
-        'frame_id': 'map',
-        'dock': dock.tolist(),
-        'targets': [{'name': f'T{i + 1}', 'position': p.tolist()}
-                    for i, p in enumerate(targets)],
-        'obstacles': [{'name': f'O{j + 1}', 'position': c.tolist(), 'radius': r}
-                      for j, (c, r) in enumerate(zip(centers, radii))],
-    }
-    return parse_world(data, f'generated(seed={seed}, index={index})')
+            return f'cannot place sphere {j + 1} without overlap'
+    return dock, targets, centers, radii
 
 
 def world_to_dict(world: World) -> dict:

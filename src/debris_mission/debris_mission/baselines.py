@@ -527,13 +527,14 @@ def campaign_world(task: CampaignTask) -> dict:
     """
     cpu0 = time.process_time()
     params = task.params
+    if task.generator.dim != 2:
+        raise ValueError('campaign worlds must be 2D: the paper\'s polygon ordering, the '
+                         'baseline every method flies, is defined in 2D only')
     world = generate_world(task.seed, task.index, task.generator)
     centers, radii = world.obstacle_centers, world.obstacle_radii
     points = np.vstack([world.dock[None], world.targets])
-    orders = {'polygon': mission_sequence(world.dock, world.targets, 'polygon')
-              if world.dim == 2 else None}
-    poly = orders['polygon'] if orders['polygon'] is not None else list(
-        range(len(world.targets)))
+    orders = {'polygon': mission_sequence(world.dock, world.targets, 'polygon')}
+    poly = orders['polygon']
     cycle = [0] + [i + 1 for i in poly]
     tour_pairs = list(zip(cycle, cycle[1:] + [0]))
 
@@ -557,8 +558,6 @@ def campaign_world(task: CampaignTask) -> dict:
     orders['tsp'] = mission_sequence(world.dock, world.targets, 'tsp')
     orders['tsp_obstacle'] = mission_sequence(world.dock, world.targets, 'tsp_obstacle',
                                               cost=cost)
-    if orders['polygon'] is None:
-        orders['polygon'] = poly
 
     solver = NmpcSolver(params.nmpc, world.dim)
     methods = {}

@@ -69,6 +69,11 @@ SIM_TIME_NODES = ('debris_queue', 'apf_planner', 'nmpc_controller')
 KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], '/**'}
 # Subscribers of the odometry the lockstep simulator waits for: planner, NMPC, recorder.
 ODOM_SUBSCRIBERS = 3
+# Nothing published before the recorder hears it: /clock (queue, planner, NMPC, recorder),
+# commands (plant, recorder), mission status (NMPC, recorder, this launcher's monitor).
+CLOCK_SUBSCRIBERS = 4
+CMD_SUBSCRIBERS = 2
+STATUS_SUBSCRIBERS = 3
 STOP_GRACE_S = 10.0  # s, wall: SIGINT, then SIGKILL after this
 MAX_RESPAWNS = 3     # restarts of one --respawn process per run
 CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present) in FC runs
@@ -198,6 +203,9 @@ def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: 
         sim['initial_position'] = [float(v) for v in dock]
         sim['initial_velocity'] = [0.0] * dim
         sim.setdefault('min_odom_subscribers', ODOM_SUBSCRIBERS)
+        sim.setdefault('min_clock_subscribers', CLOCK_SUBSCRIBERS if sim_time else 0)
+    section('nmpc_controller').setdefault('min_cmd_subscribers', CMD_SUBSCRIBERS)
+    section('apf_planner').setdefault('min_status_subscribers', STATUS_SUBSCRIBERS)
     section('recorder')['output_dir'] = str(bag_dir)
     return params
 

@@ -30,6 +30,7 @@ from typing import BinaryIO, Iterator
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
+from mcap.reader import make_reader
 from mcap.records import (Attachment, Channel, Chunk, DataEnd, Footer, Header, McapRecord,
                           Message, Metadata, Schema)
 from mcap.stream_reader import breakup_chunk
@@ -47,11 +48,12 @@ MAGIC = b'\x89MCAP0\r\n'
 RECORD_PREFIX = struct.Struct('<BQ')       # opcode (uint8), record length (uint64)
 DAMAGED_SUFFIX = '.damaged'
 TMP_DIR_PREFIX = '.repair-'
-MCAP_NAME_TAIL = '_0.mcap'            # BagWriter names the file <name>_0.mcap
+MCAP_NAME_TAIL = '_0.mcap'                 # BagWriter names the file <name>_0.mcap
 MAX_RECORD_BYTES = 4 * 2 ** 30             # bytes; larger lengths are garbage, not records
 MESSAGE_PREFIX_BYTES = 22                  # channel id, sequence, log and publish time
+# A record or chunk that does not parse, decompress or match its CRC is damaged.
 CHUNK_ERRORS = (McapError, ValueError, struct.error, RuntimeError, zstandard.ZstdError,
-                MemoryError)                # a chunk that does not decode is damaged
+                MemoryError)
 _PARSERS = {Opcode.HEADER: Header.read, Opcode.SCHEMA: Schema.read,
             Opcode.CHANNEL: Channel.read, Opcode.CHUNK: Chunk.read,
             Opcode.METADATA: Metadata.read, Opcode.ATTACHMENT: Attachment.read,
@@ -80,9 +82,6 @@ class TruncatedMcapReader:
         self.chunks = 0
         self.compressions: set[str] = set()
 
-    def _stop(self, reason: str) -> None:
-        self.stop_reason = reason
-
     def records(self) -> Iterator[McapRecord]:
         """Yield the complete records (see the class docstring)."""
         magic = self._stream.read(len(MAGIC))
@@ -92,39 +91,51 @@ class TruncatedMcapReader:
                              'the file is shorter than the MCAP magic: nothing was recorded')
         offset = self.valid_bytes = len(MAGIC)
         while True:
-            prefix = self._stream.read(RECORD_PREFIX.size)
-            if len(prefix) == 0:
-                return self._stop(f'end of file at byte {offset} (no summary)')
-            if len(prefix) < RECORD_PREFIX.size:
-                return self._stop(f'incomplete record header at byte {offset}')
-            opcode, length = RECORD_PREFIX.unpack(prefix)
-            if opcode == 0 or length > MAX_RECORD_BYTES:   # e.g. the zeros of a power cut
-                return self._stop(f'no valid record at byte {offset} (opcode {opcode:#04x})')
-            end = offset + RECORD_PREFIX.size + length
-            if end > self.size:
-                return self._stop(f'record at byte {offset} is cut off ({end - self.size} '
-                                  f'of {length} bytes missing)')
-            body = self._stream.read(length)
-            if len(body) < length:
-                return self._stop(f'record at byte {offset} is cut off')
-            try:
-                record = self._parse(opcode, body)
-                contents = (breakup_chunk(record, validate_crc=True)
-                            if isinstance(record, Chunk) else [record])
-            except CHUNK_ERRORS as exc:
-                what = 'chunk' if opcode == Opcode.CHUNK else f'record (opcode {opcode:#04x})'
-                return self._stop(f'damaged {what} at byte {offset}: {exc}')
+            record, contents, end = self._next(offset)
+            if end is None:
+                return
             if isinstance(record, Chunk):
                 self.chunks += 1
                 self.compressions.add(record.compression)
             if isinstance(record, (DataEnd, Footer)):
-                self.valid_bytes = end
-                self.complete = True
-                return self._stop('end of the data section (the file is complete)')
+                self.valid_bytes, self.complete = end, True
+                self.stop_reason = 'end of the data section (the file is complete)'
+                return
             for item in contents:
                 if item is not None:
                     yield item
             offset = self.valid_bytes = end
+
+    def _next(self, offset: int) -> tuple[McapRecord | None, list, int | None]:
+        """Read the record at ``offset``: (record, what it holds, offset after it).
+
+        The record is None for indexes and unknown records; the end offset is None (and
+        :attr:`stop_reason` set) when the record is incomplete or damaged.
+        """
+        prefix = self._stream.read(RECORD_PREFIX.size)
+        if len(prefix) < RECORD_PREFIX.size:
+            self.stop_reason = (f'end of file at byte {offset} (no summary)' if not prefix
+                                else f'incomplete record header at byte {offset}')
+            return None, [], None
+        opcode, length = RECORD_PREFIX.unpack(prefix)
+        if opcode == 0 or length > MAX_RECORD_BYTES:   # e.g. the zeros of a power cut
+            self.stop_reason = f'no valid record at byte {offset} (opcode {opcode:#04x})'
+            return None, [], None
+        end = offset + RECORD_PREFIX.size + length
+        body = self._stream.read(length) if end <= self.size else b''
+        if end > self.size or len(body) < length:
+            self.stop_reason = (f'record at byte {offset} is cut off '
+                                f'({max(end - self.size, 0)} of {length} bytes missing)')
+            return None, [], None
+        try:
+            record = self._parse(opcode, body)
+            contents = (breakup_chunk(record, validate_crc=True)
+                        if isinstance(record, Chunk) else [record])
+        except CHUNK_ERRORS as exc:
+            what = 'chunk' if opcode == Opcode.CHUNK else f'record (opcode {opcode:#04x})'
+            self.stop_reason = f'damaged {what} at byte {offset}: {exc}'
+            return None, [], None
+        return record, contents, end
 
     @staticmethod
     def _parse(opcode: int, body: bytes) -> McapRecord | None:
@@ -232,7 +243,6 @@ def _locate(bag: Path) -> tuple[Path, Path]:
 
 
 def _has_summary(path: Path) -> bool:
-    from mcap.reader import make_reader
     try:
         with open(path, 'rb') as stream:
             return make_reader(stream).get_summary() is not None

@@ -69,6 +69,9 @@ POLL_S = 0.02                    # s, wall
 ODOM_ONLY_LATCHED = (contract.TARGETS_TOPIC, contract.OBSTACLES_TOPIC, contract.PATH_TOPIC,
                      contract.MISSION_STATUS_TOPIC)
 ODOM_ONLY_RECORDED = (contract.ACCEL_CMD_TOPIC, contract.NMPC_STATUS_TOPIC)
+ODOM_ONLY_RECORDED_TYPES = {  # used when the controller has not advertised the topic yet
+    contract.ACCEL_CMD_TOPIC: 'geometry_msgs/msg/AccelStamped',
+    contract.NMPC_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray'}
 
 
 def parse_remap(spec: str) -> tuple[str, str]:
@@ -146,6 +149,8 @@ class ReplayOptions:
             raise ValueError('--remap: two topics are remapped to the same name')
         if self.odom_only_out is not None and not self.record_topics:
             raise ValueError('--record-topics: --odom-only needs at least one topic')
+        if self.odom_only_out is not None and self.loop:
+            raise ValueError('--loop cannot be combined with --odom-only')
 
 
 @dataclass
@@ -340,10 +345,7 @@ class ReplayNode(Node):
         for name in self.options.record_topics:
             types = dict(self.get_topic_names_and_types()).get(name)
             infos = self.get_publishers_info_by_topic(name)
-            type_name = (types[0] if types else
-                         {contract.ACCEL_CMD_TOPIC: 'geometry_msgs/msg/AccelStamped',
-                          contract.NMPC_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray'
-                          }.get(name))
+            type_name = types[0] if types else ODOM_ONLY_RECORDED_TYPES.get(name)
             if type_name is None:
                 raise ValueError(f'--record-topics: {name} has no publisher: type unknown')
             type_name = normalize_type_name(type_name)
@@ -397,6 +399,8 @@ class ReplayNode(Node):
             if not rclpy.ok():
                 return False
             now = time.monotonic_ns()
+            if self.clock_pub is not None:
+                clock[0] = max(clock[0], now - period_ns)   # after a stall: no burst
             if self.clock_pub is not None and clock[0] <= min(now, wall_ns):
                 bag_ns = t0_bag + int((clock[0] - t0_wall) * self.options.rate)
                 msg = Clock()

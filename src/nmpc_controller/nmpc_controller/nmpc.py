@@ -49,6 +49,7 @@ from __future__ import annotations
 import contextlib
 from dataclasses import dataclass, field
 import math
+import numbers
 import os
 import sys
 import time
@@ -127,8 +128,9 @@ class NmpcConfig:
         """Check every field; raise ``ValueError`` naming the field and the rule."""
         for name, low in (('horizon', 2), ('max_obstacles', 1), ('max_iter', 1)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
                 raise ValueError(f'{name} must be an integer >= {low}, got {value!r}')
+            setattr(self, name, int(value))  # numpy integers in, plain int for CasADi
         for name in ('dt', 'a_max', 'w_track', 'slack_weight', 'tol'):
             _check_real(name, getattr(self, name), positive=True)
         for name in ('w_velocity', 'w_terminal', 'ctrl_effort_weight', 'smoothness_weight',
@@ -581,7 +583,8 @@ def _checked(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray
 
 
 def _check_real(name: str, value: object, positive: bool) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if (isinstance(value, bool) or not isinstance(value, numbers.Real)
+            or not math.isfinite(value)):
         raise ValueError(f'{name} must be a finite number, got {value!r}')
     if positive and value <= 0.0:
         raise ValueError(f'{name} must be > 0, got {value!r}')

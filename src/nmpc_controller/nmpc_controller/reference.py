@@ -16,6 +16,7 @@ profile is integrated in closed form (piecewise constant acceleration ``+a_ref``
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -44,7 +45,7 @@ class PathReference:
         if not np.all(np.isfinite(pts)):
             raise ValueError('points must be finite (no NaN or inf)')
         for name, value in (('v_cruise', v_cruise), ('a_ref', a_ref), ('window_m', window_m)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+            if not _positive_real(value):
                 raise ValueError(f'{name} must be a finite positive number, got {value!r}')
         keep = [0]
         for i in range(1, pts.shape[0]):
@@ -107,9 +108,9 @@ class PathReference:
         the speed the previous call's profile had at the current progress (0 at the first
         call). Updates the monotone progress.
         """
-        if not (isinstance(n, (int, np.integer)) and n >= 1):
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
             raise ValueError(f'n must be an integer >= 1, got {n!r}')
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
+        if not _positive_real(dt):
             raise ValueError(f'dt must be a finite positive number of seconds, got {dt!r}')
         s0 = self.project(position)
         if velocity is not None:
@@ -198,3 +199,9 @@ class PathReference:
         s[done] = self.length
         v[done] = 0.0
         return np.minimum(s, self.length), np.maximum(v, 0.0)
+
+
+def _positive_real(value: object) -> bool:
+    """True for a finite, strictly positive real number (not a bool)."""
+    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(value) and value > 0.0)
