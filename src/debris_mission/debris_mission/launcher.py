@@ -205,6 +205,7 @@ def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: 
         sim.setdefault('min_odom_subscribers', ODOM_SUBSCRIBERS)
         sim.setdefault('min_clock_subscribers', CLOCK_SUBSCRIBERS if sim_time else 0)
     section('nmpc_controller').setdefault('min_cmd_subscribers', CMD_SUBSCRIBERS)
+    section('nmpc_controller').setdefault('min_status_subscribers', 1)  # the recorder
     section('apf_planner').setdefault('min_status_subscribers', STATUS_SUBSCRIBERS)
     section('recorder')['output_dir'] = str(bag_dir)
     return params

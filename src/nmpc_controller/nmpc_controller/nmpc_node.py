@@ -69,6 +69,7 @@ class NmpcNode(Node):
         self.odom_reliability = self.declare_parameter('odom_reliability', 'reliable').value
         self.odom_timeout = self.declare_parameter('odom_timeout_s', 0.5).value
         self.min_cmd_subscribers = self.declare_parameter('min_cmd_subscribers', 0).value
+        self.min_status_subscribers = self.declare_parameter('min_status_subscribers', 0).value
         self.max_position = self.declare_parameter('max_position_m', 1.0e5).value
         self.max_speed = self.declare_parameter('max_speed_mps', 100.0).value
         self.config = declare_config(self, 'nmpc', NmpcConfig)
@@ -132,8 +133,9 @@ class NmpcNode(Node):
             raise ValueError(f'parameter odom_timeout_s: must exceed the control period '
                              f'nmpc.dt = {self.config.dt} s (odometry arrives once per period), '
                              f'got {self.odom_timeout}')
-        if self.min_cmd_subscribers < 0:
-            raise ValueError('parameter min_cmd_subscribers: must be >= 0')
+        if self.min_cmd_subscribers < 0 or self.min_status_subscribers < 0:
+            raise ValueError('parameters min_cmd_subscribers, min_status_subscribers: '
+                             'must be >= 0')
         if self.odom_reliability not in ('reliable', 'best_effort'):
             raise ValueError("parameter odom_reliability: must be 'reliable' or 'best_effort'")
 
@@ -211,8 +213,9 @@ class NmpcNode(Node):
         if self.path is None:
             self.pending = False
             return  # no leg yet: nothing to track, the simulator waits for the first command
-        if (self.last_cmd_stamp is None
-                and self.cmd_pub.get_subscription_count() < self.min_cmd_subscribers):
+        if self.last_cmd_stamp is None and (
+                self.cmd_pub.get_subscription_count() < self.min_cmd_subscribers
+                or self.status_pub.get_subscription_count() < self.min_status_subscribers):
             return  # the consumers (plant, recorder) are not matched yet: nothing gets lost
         self.pending = False
         if self.path[0] != self.reference_stamp:
