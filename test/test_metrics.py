@@ -15,7 +15,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from debris_mission.analyze import main as analyze_main
 from debris_mission.bag import BagWriter
 from debris_mission.metrics import (compute_metrics, format_table, held_delta_v,
-                                    load_recording, Recording, smoothness, total_curvature)
+                                    load_recording, metrics_from_recording, Recording,
+                                    smoothness, StatusSample, total_curvature)
 from debris_mission.plots import (clearance, plot_clearance, plot_solve_time,
                                   plot_speed_accel, plot_trajectory)
 
@@ -245,7 +246,9 @@ def test_closed_square_metrics_match_closed_form(square_bag):
     p = m['paper']
     assert p['waypoints'] == k
     assert p['total_curvature_rad'] == pytest.approx(3 * math.pi / 2, rel=1e-12)
-    assert p['smoothness'] == pytest.approx(4.0 * (k - 1), rel=1e-12)   # |(+1) - (-1)|^2
+    # |(+1) - (-1)|^2 between consecutive commands; the command stamped at the COMPLETE
+    # instant acts after the mission and is not part of the flight
+    assert p['smoothness'] == pytest.approx(4.0 * (k - 2), rel=1e-12)
     assert p['max_acceleration_mps2'] == pytest.approx(1.0)   # +1 along +x on the first side
     assert p['max_deceleration_mps2'] == pytest.approx(1.0)
     assert m['nmpc_steps'] == 100 and m['nmpc_fallbacks'] == 3
@@ -384,3 +387,22 @@ def test_analyze_argument_errors_are_one_line(line_bag, tmp_path, capsys):
         assert analyze_main(args) == 2, args
         err = capsys.readouterr().err
         assert err.startswith('analyze: error:') and err.count('\n') == 1, err
+
+
+def test_flight_metrics_stop_at_complete_and_safety_metrics_do_not():
+    t = np.arange(0.0, 2.01, 0.5)                               # COMPLETE at t = 1.0 s
+    p = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
+    p[-1] = [5.0, 5.0, 0.0]                                     # after COMPLETE: into a sphere
+    status = {'state': 'COMPLETE', 'targets_visited': '1', 'targets_total': '1',
+              'capture_radius_m': '0.1', 'odom_stamp': str(1_000_000_000)}
+    rec = Recording(
+        dock=np.zeros(3), targets=np.array([[1.0, 0.0, 0.0]]),
+        obstacle_centers=np.array([[5.0, 5.0, 0.0]]), obstacle_radii=np.array([0.5]),
+        odom_t=t, odom_p=p, odom_v=np.zeros_like(p),
+        odom_log_ns=(t * 1e9).astype(np.int64), cmd_t=t, cmd_a=np.ones((len(t), 3)),
+        cmd_log_ns=(t * 1e9).astype(np.int64),
+        mission=[StatusSample(t_s=1.0, log_ns=1_000_000_000, values=status)])
+    m = metrics_from_recording(rec)
+    assert m['path_length_m'] == pytest.approx(1.0)             # 0 -> 1 m only
+    assert m['delta_v_mps'] == pytest.approx(math.sqrt(3.0) * 1.0)  # 2 commands x 0.5 s
+    assert m['collisions'] == 1                                  # but every sample is checked

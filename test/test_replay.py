@@ -1,5 +1,8 @@
 """replay: a bag written with known log times comes back with its bytes, QoS and timing.
 
+The rate-1 and rate-10 cases run the replay node in this process (spun with the test's
+subscribers: no discovery between processes); --odom-only runs the executable.
+
 Timing tolerance (the machine is 2 shared, noisy cores): every message's arrival time after
 the first one's must be within TIMING_ABS_S + TIMING_REL * expected of the expected
 (log-time offset / rate). The rate-10 case is chosen so that playing at rate 1, or without
@@ -10,6 +13,7 @@ import os
 from pathlib import Path
 import subprocess
 import sys
+import threading
 import time
 
 from geometry_msgs.msg import AccelStamped
@@ -17,6 +21,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
@@ -26,7 +31,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_mission.bag import BagWriter, QosProfileRecord
-from debris_mission.replay_node import main as replay_main
+from debris_mission.replay_node import main as replay_main, parse_options, ReplayNode, run
 
 DEADLINE_S = 30.0            # s, wall: generous bound for every wait
 POLL_S = 0.01                # s, wall
@@ -162,6 +167,28 @@ def run_replay(node, domain: int, args: list[str], until) -> tuple[int, str]:
     return proc.returncode, output
 
 
+def replay_in_process(node, args: list[str], until) -> int:
+    """Play with a ReplayNode spun together with ``node``; wait for ``until``."""
+    replay = ReplayNode(parse_options(args))
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    executor.add_node(replay)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        code = run(replay)
+        deadline = time.monotonic() + DEADLINE_S
+        while not until():
+            if time.monotonic() > deadline:
+                raise AssertionError('timed out waiting for the replayed messages')
+            time.sleep(POLL_S)
+    finally:
+        executor.shutdown()
+        spinner.join()
+        replay.destroy_node()
+    return code
+
+
 def assert_timing(received_ns: list[int], offsets_s: list[float], rate: float) -> None:
     got = (np.array(received_ns) - received_ns[0]) / 1e9
     expected = (np.array(offsets_s) - offsets_s[0]) / rate
@@ -184,12 +211,12 @@ def test_rate_one_replays_bytes_timing_qos_remap_and_exclude(bag, ros_domain):
                 qos_seen[topic] = infos[0].qos_profile.durability
         return len(inbox.got['/test/remapped']) == len(OFFSETS_S)
 
-    code, output = run_replay(node, ros_domain, [
+    code = replay_in_process(node, [
         str(bag), '--rate', '1', '--topics', '/test/chatter', '/test/skip', '/test/latched',
         '--exclude', '/test/skip', '--remap', '/test/chatter:=/test/remapped',
-        '--wait-for-subscribers', '--delay', '0.3'], done)
+        '--wait-for-subscribers', '--delay', '0.2'], done)
     node.destroy_node()
-    assert code == 0, output
+    assert code == 0
     # the same CDR payload (the middleware may pad the end to 4 bytes)
     assert [text(d) for d, _ in inbox.got['/test/remapped']] == \
         [f'chatter {i}' for i in range(len(OFFSETS_S))]
@@ -209,13 +236,13 @@ def test_rate_ten_with_start_duration_and_clock(bag, ros_domain):
                          '/test/latched': (String, LATCHED_QOS),
                          '/clock': (Clock, VOLATILE_QOS)})
     window = [(i, t) for i, t in enumerate(OFFSETS_S) if start <= t <= start + duration]
-    code, output = run_replay(node, ros_domain, [
+    code = replay_in_process(node, [
         str(bag), '--rate', str(rate), '--start', str(start), '--duration', str(duration),
         '--topics', '/test/chatter', '/test/latched', '--clock', '100',
-        '--wait-for-subscribers', '--delay', '0.3'],
-        lambda: len(inbox.got['/test/chatter']) == len(window))
+        '--wait-for-subscribers', '--delay', '0.2'],
+        lambda: len(inbox.got['/test/chatter']) == len(window) and inbox.got['/test/latched'])
     node.destroy_node()
-    assert code == 0, output
+    assert code == 0
     assert [text(d) for d, _ in inbox.got['/test/chatter']] == \
         [f'chatter {i}' for i, _ in window]
     # the latched message recorded before --start is published at the start
@@ -240,7 +267,7 @@ def test_odom_only_records_the_new_controller_answers(bag, ros_domain, tmp_path)
                          '/debris/obstacles': (MarkerArray, LATCHED_QOS)})
     out = tmp_path / 'regression'
     code, output = run_replay(node, ros_domain, [
-        str(bag), '--odom-only', str(out), '--rate', '10', '--settle', '1.0'], lambda: True)
+        str(bag), '--odom-only', str(out), '--rate', '10', '--settle', '0.5'], lambda: True)
     node.destroy_node()
     assert code == 0, output
     assert inbox.got['/test/chatter'] == []

@@ -19,8 +19,8 @@ sample counts once); commands are the ``/chaser/accel_cmd`` messages with distin
 | `dock_distance_m` | last odometry position to the dock (first pose of the targets), m |
 | `collisions` | odometry samples strictly inside any sphere of `/debris/obstacles` |
 | `min_clearance_m` | min over samples and spheres of \|p - c\| - r, m (negative inside) |
-| `delta_v_mps` | sum of \|a_k\| (t_{k+1} - t_k), last command held to the last odometry, m/s |
-| `path_length_m` | sum of \|p_{i+1} - p_i\| over the odometry samples, m |
+| `delta_v_mps` | sum of \|a_k\| (t_{k+1} - t_k) up to COMPLETE (+), m/s |
+| `path_length_m` | sum of \|p_{i+1} - p_i\| over the odometry samples up to COMPLETE (+), m |
 | `mission_time_s` | sim time, first command to first `COMPLETE` status (*), s |
 | `wall_time_s` | log (receive) time between the same two messages, s |
 | `nmpc_solve_ms` | median and p99 of `solve_ms` of `/nmpc/status` (**) |
@@ -31,6 +31,9 @@ sample counts once); commands are the ``/chaser/accel_cmd`` messages with distin
 | `legs_planned` | `/planner/path` messages (one per planned leg) |
 | `success` | all targets visited, returned to the dock and zero collisions |
 
+(+) the flight ends at the COMPLETE instant (the graph holds at the dock until it is
+stopped); without a COMPLETE status, at the last odometry sample. Collisions, clearance and
+the dock distance use every sample.
 (*) the COMPLETE status' `odom_stamp` value (integer ns), else its header stamp; a mission
 that never completes is timed to its last odometry sample. (**) p99: 99th percentile, linear
 interpolation between samples (numpy's default).
@@ -54,6 +57,7 @@ the angle between segments d1, d2 is atan2(\|d1 x d2\|, d1 . d2).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 import math
 import os
@@ -321,6 +325,18 @@ def along_track(rec: Recording) -> np.ndarray:
     return np.sum(rec.cmd_a[valid] * v[valid], axis=1) / speed[valid]
 
 
+def _window(rec: Recording, t_end: float) -> Recording:
+    """The odometry up to ``t_end`` (s) and the commands before it."""
+    k_odom = rec.odom_t <= t_end
+    k_cmd = rec.cmd_t < t_end
+    if not np.any(k_odom):
+        return rec
+    return dataclasses.replace(
+        rec, odom_t=rec.odom_t[k_odom], odom_p=rec.odom_p[k_odom], odom_v=rec.odom_v[k_odom],
+        odom_log_ns=rec.odom_log_ns[k_odom], cmd_t=rec.cmd_t[k_cmd], cmd_a=rec.cmd_a[k_cmd],
+        cmd_log_ns=rec.cmd_log_ns[k_cmd])
+
+
 def compute_metrics(bag_dir: str | os.PathLike, topics: TopicNames | None = None) -> dict:
     """Return the mission metrics of a recording (see the module docstring for definitions)."""
     return metrics_from_recording(load_recording(bag_dir, topics), str(bag_dir))
@@ -373,9 +389,12 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
     mission_time = max(0.0, t_end - t_start)
     wall_time = max(0, log_end - log_start) / NS_PER_S
 
-    delta_v = held_delta_v(rec.cmd_t, rec.cmd_a, float(rec.odom_t[-1]))
-    length = path_length(rec.odom_p)
-    along = along_track(rec)
+    # The flight: what happened up to COMPLETE (the graph holds at the dock until it is
+    # stopped, and that tail is no part of the mission); safety metrics use every sample.
+    flight = _window(rec, t_end) if complete is not None else rec
+    delta_v = held_delta_v(flight.cmd_t, flight.cmd_a, float(flight.odom_t[-1]))
+    length = path_length(flight.odom_p)
+    along = along_track(flight)
     solve = [v for v in (_float(s.values, 'solve_ms') for s in rec.nmpc) if v is not None]
     latency = [v for v in (_float(s.values, 'latency_ms') for s in rec.nmpc) if v is not None]
     slack = [v for v in (_float(s.values, 'max_slack_m') for s in rec.nmpc) if v is not None]
@@ -410,12 +429,12 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
         'paper': {
             'path_length_m': length,
             'fuel': delta_v,
-            'smoothness': smoothness(rec.cmd_a),
+            'smoothness': smoothness(flight.cmd_a),
             'total_time_s': mission_time,
             'max_acceleration_mps2': float(max(0.0, np.max(along))) if len(along) else 0.0,
             'max_deceleration_mps2': float(max(0.0, np.max(-along))) if len(along) else 0.0,
-            'waypoints': int(len(rec.odom_t)),
-            'total_curvature_rad': total_curvature(rec.odom_p),
+            'waypoints': int(len(flight.odom_t)),
+            'total_curvature_rad': total_curvature(flight.odom_p),
         },
     }
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 import numpy as np
 
 from debris_mission.metrics import (NMPC_STATUS_NAME, PERCENTILE, Recording, TopicNames,
@@ -52,6 +53,8 @@ HIST_BINS = 40
 CLEARANCE_MIN_SPAN_M = 0.1      # m, smallest y range of the clearance plot
 LIMIT_HEADROOM = 1.25           # y range of the acceleration plot, x the limit
 HIST_MIN_MS = 1e-3              # ms, solve times are clipped to this for the log bins
+LOG_TICKS = (1.0, 2.0, 5.0)     # labelled ticks per decade of the solve-time axis
+RUN_LINESTYLES = ('-', '--', '-.', ':')   # overlaid runs stay visible where they coincide
 RUN_COLORS = ('tab:blue', 'tab:orange', 'tab:green', 'tab:purple', 'tab:brown',
               'tab:pink', 'tab:olive', 'tab:cyan', 'tab:gray', 'tab:red')
 MARGIN_FRACTION = 0.04          # of the drawn extent, if more than MARGIN_M (large fields)
@@ -228,6 +231,9 @@ def plot_solve_time(source: str | os.PathLike | Recording, png_path: str | os.Pa
         ax.hist(clipped, bins=bins, color='tab:blue', alpha=0.8, edgecolor='white',
                 linewidth=0.5, label=f'{len(solve)} control steps')
         ax.set_xscale('log')
+        ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=LOG_TICKS))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f'{v:g}'))
+        ax.xaxis.set_minor_formatter(NullFormatter())
         median, p99 = float(np.median(solve)), float(np.percentile(solve, PERCENTILE))
         ax.axvline(median, color='black', linewidth=1.5, label=f'median {median:.3g} ms')
         ax.axvline(p99, color='tab:red', linestyle='--', linewidth=1.5,
@@ -260,8 +266,9 @@ def plot_clearance(source: str | os.PathLike | Recording, png_path: str | os.Pat
     ax = fig.add_subplot(1, 1, 1)
     if len(c):
         ax.plot(rec.odom_t, c, color='tab:blue', linewidth=1.4, label='nearest surface')
-        ax.fill_between(rec.odom_t, c, 0.0, where=c < 0.0, color='tab:red', alpha=0.35,
-                        interpolate=True, label='inside an obstacle')
+        if np.any(c < 0.0):
+            ax.fill_between(rec.odom_t, c, 0.0, where=c < 0.0, color='tab:red', alpha=0.35,
+                            interpolate=True, label='inside an obstacle')
         k = int(np.argmin(c))
         ax.plot([rec.odom_t[k]], [c[k]], 'o', color='black', zorder=5,
                 label=f'minimum {c[k]:.3g} m at t = {rec.odom_t[k]:.1f} s')
@@ -297,8 +304,10 @@ def plot_compare_trajectories(sources: list, labels: list[str], png_path: str | 
         _draw_projection(ax, field, i, j)
         for k, (rec, label) in enumerate(zip(recs, labels)):
             if len(rec.odom_p):
-                ax.plot(rec.odom_p[:, i], rec.odom_p[:, j], color=RUN_COLORS[k % len(
-                    RUN_COLORS)], linewidth=1.6, alpha=0.85, label=label)
+                ax.plot(rec.odom_p[:, i], rec.odom_p[:, j],
+                        color=RUN_COLORS[k % len(RUN_COLORS)],
+                        linestyle=RUN_LINESTYLES[k % len(RUN_LINESTYLES)], linewidth=1.8,
+                        alpha=0.85, label=label)
         everything = Recording(dock=field.dock, targets=field.targets,
                                obstacle_centers=field.obstacle_centers,
                                obstacle_radii=field.obstacle_radii,

@@ -15,7 +15,9 @@ is replayed latched, so late subscribers get the last message). Options:
   playback position in the bag's log time, so nodes with ``use_sim_time`` follow the
   playback (the recorded ``/clock`` topic is then not replayed).
 * ``--wait-for-subscribers``: start only when every publisher has a subscriber
-  (``--wait-timeout`` s at most); ``--delay S``: wait S s (wall) before the first message.
+  (``--wait-timeout`` s at most); ``--delay S``: wait S s (wall) before the first message;
+  ``--wait-for-all-acked S``: at the end, wait up to S s for reliable subscribers to
+  acknowledge everything.
 
 Open-loop regression (``--odom-only OUT``): replay only ``/chaser/odom`` and the latched
 world and plan topics (``/debris/targets``, ``/debris/obstacles``, ``/planner/path``,
@@ -64,7 +66,7 @@ DEFAULT_CLOCK_HZ = 40.0          # Hz, as ros2 bag play --clock
 DEFAULT_DEPTH = 10               # publisher depth when the recorded depth is unknown (0)
 LATCHED_DEFAULT_DEPTH = 1        # ... for a latched topic: the last message
 MAX_SLEEP_S = 0.05               # s, wall: longest sleep between checks for a shutdown
-ACK_TIMEOUT_S = 2.0              # s, wall: at the end, wait this long for reliable acks
+JOIN_TIMEOUT_S = 2.0             # s, wall: for the spinning thread at exit
 POLL_S = 0.02                    # s, wall
 ODOM_ONLY_LATCHED = (contract.TARGETS_TOPIC, contract.OBSTACLES_TOPIC, contract.PATH_TOPIC,
                      contract.MISSION_STATUS_TOPIC)
@@ -118,6 +120,9 @@ class ReplayOptions:
     """Topics recorded in --odom-only mode (the controller's outputs)."""
     settle_s: float = 2.0
     """--odom-only: wall time after the last message to wait for the last answers, s."""
+    ack_timeout_s: float = 0.0
+    """At the end, wait up to this long (s, wall) for reliable subscribers to acknowledge
+    every message (0: do not wait, as ros2 bag play)."""
 
     def __post_init__(self) -> None:
         """Validate every option; ValueError names the option."""
@@ -137,6 +142,7 @@ class ReplayOptions:
         positive('--wait-timeout', self.wait_timeout_s)
         non_negative('--delay', self.delay_s)
         non_negative('--settle', self.settle_s)
+        non_negative('--wait-for-all-acked', self.ack_timeout_s)
         for option, names in (('--topics', self.topics), ('--exclude', self.exclude),
                               ('--record-topics', self.record_topics)):
             for name in names:
@@ -452,10 +458,12 @@ class ReplayNode(Node):
         return rclpy.ok()   # ends with the last message played, as ros2 bag play does
 
     def wait_for_acks(self) -> None:
-        """Give reliable subscribers up to ACK_TIMEOUT_S to acknowledge the last messages."""
+        """Wait up to --wait-for-all-acked s for reliable subscribers to acknowledge."""
+        if self.options.ack_timeout_s <= 0:
+            return
         for pub in self.publishers_by_topic.values():
             if rclpy.ok():
-                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+                pub.wait_for_all_acked(Duration(seconds=self.options.ack_timeout_s))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -484,6 +492,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help='longest wait for subscribers, s (default 30)')
     parser.add_argument('--delay', type=float, default=0.0, dest='delay_s',
                         help='wall time before the first message, s (default 0)')
+    parser.add_argument('--wait-for-all-acked', type=float, default=0.0, metavar='S',
+                        dest='ack_timeout_s',
+                        help='at the end, wait up to S s for reliable subscribers to '
+                             'acknowledge every message (default 0: no wait)')
     parser.add_argument('--odom-only', default=None, metavar='OUT', dest='odom_only_out',
                         help='open-loop regression: replay odometry and the latched world '
                              'and plan into a live controller, record its answers to bag OUT')
@@ -505,10 +517,14 @@ def parse_options(argv: list[str]) -> ReplayOptions:
         clock_hz=args.clock_hz, wait_for_subscribers=args.wait_for_subscribers,
         wait_timeout_s=args.wait_timeout_s, delay_s=args.delay_s,
         odom_only_out=args.odom_only_out, record_topics=tuple(args.record_topics),
-        settle_s=args.settle_s)
+        settle_s=args.settle_s, ack_timeout_s=args.ack_timeout_s)
 
 
-def _run(node: ReplayNode) -> int:
+def run(node: ReplayNode) -> int:
+    """Play as the options say (wait, play, loop, --odom-only recording); return the status.
+
+    Someone must spin ``node`` meanwhile (``main`` does it in a thread).
+    """
     options = node.options
     if options.odom_only_out is not None:
         node.wait_for_subscribers([contract.ODOM_TOPIC])
@@ -577,7 +593,7 @@ def main(argv: list[str] | None = None) -> int:
         executor.add_node(node)
         spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
         spinner.start()
-        code = _run(node)
+        code = run(node)
     except ValueError as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr, flush=True)
         code = EXIT_ERROR
@@ -588,7 +604,7 @@ def main(argv: list[str] | None = None) -> int:
             node.close_recording()
         rclpy.try_shutdown()
         if spinner is not None:
-            spinner.join(timeout=ACK_TIMEOUT_S)
+            spinner.join(timeout=JOIN_TIMEOUT_S)
         if node is not None:
             node.destroy_node()
     return code
