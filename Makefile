@@ -43,11 +43,12 @@ bench-recorder: build
 bench-paper: build
 	$(ENV) python bench/paper_bench.py
 
-# WORLDS and SEED are arguments: make bench-campaign WORLDS=500 SEED=1
+# WORLDS, SEED and EXECUTOR (process | dask) are arguments: make bench-campaign WORLDS=500 SEED=1
 WORLDS ?= 500
 SEED ?= 1
+EXECUTOR ?= process
 bench-campaign: build
-	$(ENV) python bench/campaign_bench.py --worlds $(WORLDS) --seed $(SEED)
+	$(ENV) python bench/campaign_bench.py --worlds $(WORLDS) --seed $(SEED) --executor $(EXECUTOR)
 
 clean:
 	rm -rf build install log

@@ -368,8 +368,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with tempfile.TemporaryDirectory(prefix='recorder_bench_') as tmp:
             work = Path(tmp)
-            schedule = [(BASE_RATE_HZ, args.duration)] + [(r, args.step_duration)
-                                                         for r in args.rates]
+            steps = [(r, args.step_duration) for r in args.rates]
+            schedule = [(BASE_RATE_HZ, args.duration)] + steps
             index, refinements = 0, 0
             ok_hz = fail_hz = None   # Hz: highest rate without loss, lowest rate with loss
             while schedule:

@@ -67,12 +67,15 @@ def test_headless_and_graph_fly_the_small_world_alike(params, tmp_path):
     n = len(flight.t)
     np.testing.assert_allclose(rec.odom_p[:n, :2], flight.x[:, :2], rtol=0.0, atol=1e-12)
     np.testing.assert_allclose(rec.cmd_a[:n - 1, :2], flight.cmd_u, rtol=0.0, atol=1e-12)
+    # both measure the flight up to COMPLETE with metrics_from_recording
+    assert headless['delta_v_mps'] == pytest.approx(graph['delta_v_mps'], rel=1e-12)
+    assert headless['path_length_m'] == pytest.approx(graph['path_length_m'], rel=1e-12)
+    for key, value in graph['paper'].items():
+        assert headless['paper'][key] == pytest.approx(value, rel=1e-12), key
     t_end = headless['mission_time_s']
     before = rec.cmd_t < t_end - 1e-9
-    graph_dv = held_delta_v(rec.cmd_t[before], rec.cmd_a[before], t_end)
-    assert headless['delta_v_mps'] == pytest.approx(graph_dv, rel=1e-12)
-    # the graph keeps flying (station keeping at the dock) until the launcher stops it
-    assert graph['delta_v_mps'] >= headless['delta_v_mps']
+    assert headless['delta_v_mps'] == pytest.approx(
+        held_delta_v(rec.cmd_t[before], rec.cmd_a[before], t_end), rel=1e-12)
 
 
 def test_a_planning_failure_ends_the_mission_with_its_reason(params):

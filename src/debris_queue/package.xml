@@ -9,9 +9,11 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>debris_core</exec_depend>
+  <exec_depend>apf_planner</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-fast-tsp-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

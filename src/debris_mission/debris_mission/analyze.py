@@ -28,6 +28,7 @@ import sys
 from typing import Any, Mapping, Sequence
 
 from debris_mission.metrics import (_PAPER_ROWS, _ROWS, _fmt, format_table, load_recording,
+                                    TopicNames,
                                     metrics_from_recording)
 from debris_mission.plots import (DEFAULT_A_MAX_MPS2, plot_clearance,
                                   plot_compare_trajectories, plot_solve_time,
@@ -53,7 +54,8 @@ def _name(bag: Path) -> str:
 
 
 def analyze(bag_dir: str | Path, out_dir: str | Path | None = None,
-            a_max: float = DEFAULT_A_MAX_MPS2) -> tuple[dict, Path, Path]:
+            a_max: float = DEFAULT_A_MAX_MPS2,
+            topics: TopicNames | None = None) -> tuple[dict, Path, Path]:
     """Compute the metrics of ``bag_dir`` and write every file; return (metrics, json, png).
 
     The bag is decoded once; the returned png is the trajectory plot (the other plots are
@@ -61,7 +63,7 @@ def analyze(bag_dir: str | Path, out_dir: str | Path | None = None,
     """
     bag = Path(bag_dir)
     out = Path(out_dir) if out_dir is not None else bag.resolve().parent
-    rec = load_recording(bag)
+    rec = load_recording(bag, topics)
     metrics = metrics_from_recording(rec, str(bag))
     out.mkdir(parents=True, exist_ok=True)
     json_path = out / METRICS_FILE
@@ -93,8 +95,8 @@ def format_comparison(metrics: Sequence[Mapping[str, Any]], labels: Sequence[str
                 for key, label, unit in rows if any(key in src for src in sources)]
         width = max([len(r[0]) for r in body] + [len(title)])
         cols = [max([len(lab)] + [len(r[1][k]) for r in body]) for k, lab in enumerate(labels)]
-        lines.append(f'{title:<{width}}  ' + '  '.join(f'{lab:>{w}}' for lab, w in
-                                                      zip(labels, cols)) + '  unit')
+        header = '  '.join(f'{lab:>{w}}' for lab, w in zip(labels, cols))
+        lines.append(f'{title:<{width}}  ' + header + '  unit')
         lines.append(f'{"-" * width}  ' + '  '.join('-' * w for w in cols) + '  ----')
         for label, values, unit in body:
             lines.append((f'{label:<{width}}  ' + '  '.join(f'{v:>{w}}' for v, w in

@@ -17,9 +17,9 @@ One call of :func:`fly_mission` replays, sample by sample, what the lockstep gra
 
 The loop stops at the sample whose planner step ends the mission (``COMPLETE`` or
 ``FAILED``) or at the simulator's ``max_sim_time_s`` (``TIMEOUT``). The graph additionally
-flies a few control periods after ``COMPLETE`` until the launcher stops it; those are not
-flown here, so the delta-v of a graph recording exceeds the headless one by the (tiny)
-station-keeping effort of those periods.
+holds at the dock for a few control periods after ``COMPLETE`` until the launcher stops it;
+the metrics end the flight at ``COMPLETE`` for both, so they agree (test_headless.py checks
+odometry and commands to 1e-12 and the metrics to round-off on a small world).
 
 Planner and controller are pluggable (:class:`LegPlanner`, :class:`Tracker`) so the
 baselines (``debris_mission.baselines``) fly in this same loop, with the same simulator,

@@ -346,7 +346,11 @@ def run(args: argparse.Namespace) -> int:
         rclpy.try_shutdown()
     wall = time.monotonic() - t0
     print(f'mission outcome: {outcome} ({wall:.1f} s wall)', flush=True)
-    return report(run_dir, bag_dir, graph, topic_names(remaps), plot=not args.no_plot)
+    plant = params.get(SIMULATOR, {}).get('ros__parameters', {})
+    a_max = plant.get('a_max', params.get('nmpc_controller', {}).get('ros__parameters', {})
+                      .get('nmpc', {}).get('a_max'))
+    return report(run_dir, bag_dir, graph, topic_names(remaps), plot=not args.no_plot,
+                  a_max=a_max)
 
 
 def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, simulator: bool,
@@ -395,8 +399,8 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
 
 
 def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None = None,
-           plot: bool = True) -> int:
-    """Compute metrics (and the plot) from the recording; return the exit status."""
+           plot: bool = True, a_max: float | None = None) -> int:
+    """Compute metrics (and the plots) from the recording; return the exit status."""
     from debris_mission.metrics import compute_metrics, format_table
 
     if not (bag_dir / 'metadata.yaml').exists():
@@ -404,17 +408,21 @@ def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None
               f'{graph.last_line(RECORDER[2])}', file=sys.stderr)
         return EXIT_FAILED
     try:
-        metrics = compute_metrics(bag_dir, topics)
+        if plot:
+            from debris_mission.analyze import analyze  # matplotlib: slow to import
+            metrics, _, _ = analyze(bag_dir, run_dir, **({'a_max': a_max} if a_max else {}),
+                                    topics=topics)
+            written = 'metrics.json, trajectory.png, speed_accel.png, solve_time.png, ' \
+                      'clearance.png'
+        else:
+            metrics = compute_metrics(bag_dir, topics)
+            (run_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
+            written = 'metrics.json'
     except ValueError as exc:  # e.g. no odometry on the (remapped) topic
         print(f'error: {exc}', file=sys.stderr)
         return EXIT_FAILED
-    (run_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2, sort_keys=True) + '\n')
-    written = [run_dir / 'metrics.json']
-    if plot:
-        from debris_mission.plots import plot_trajectory  # matplotlib: slow to import
-        written.append(plot_trajectory(bag_dir, run_dir / 'trajectory.png', topics))
     print(format_table(metrics))
-    print(f'wrote {", ".join(str(p) for p in written)}, {bag_dir}')
+    print(f'wrote {written} in {run_dir}; bag {bag_dir}')
     return EXIT_OK if metrics.get('success') else EXIT_FAILED
 
 

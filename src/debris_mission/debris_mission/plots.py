@@ -183,8 +183,8 @@ def plot_speed_accel(source: str | os.PathLike | Recording, png_path: str | os.P
             ax_a.step(t, a, where='post', color=AXIS_COLORS[k], linewidth=1.1,
                       label=f'a_{AXIS_NAMES[k]} commanded')
         peak = float(np.max(np.abs(rec.cmd_a[:, :rec.dim])))
-        over = int(np.count_nonzero(np.any(np.abs(rec.cmd_a[:, :rec.dim]) > a_max * (1 + 1e-9),
-                                            axis=1)))
+        beyond = np.abs(rec.cmd_a[:, :rec.dim]) > a_max * (1 + 1e-9)
+        over = int(np.count_nonzero(np.any(beyond, axis=1)))
         ax_a.set_title(f'Commanded acceleration (peak {peak:.3g} m/s\u00b2 per axis; '
                        f'{over} of {len(rec.cmd_t)} commands beyond the limit)')
     else:

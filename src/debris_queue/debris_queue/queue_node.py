@@ -37,7 +37,10 @@ class QueueNode(Node):
         if self.world.dim != self.dim:
             raise ValueError(f'{self.world_file}: world is {self.world.dim}D but parameter dim '
                              f'is {self.dim}')
-        order = mission_sequence(self.world.dock, self.world.targets, self.ordering)
+        # tsp_obstacle: edge costs are legs planned with the default ApfConfig
+        order = mission_sequence(self.world.dock, self.world.targets, self.ordering,
+                                 centers=self.world.obstacle_centers,
+                                 radii=self.world.obstacle_radii)
         self.order = order
         tour = np.vstack([self.world.dock, self.world.targets[order], self.world.dock])
 
