@@ -211,7 +211,11 @@ def test_bad_config_rejected(field, value):
 
 def test_bad_model_and_dim_rejected():
     with pytest.raises(ValueError, match='model'):
-        NmpcSolver(NmpcConfig(model='hill'), 2)
+        NmpcConfig(model='hill')
+    with pytest.raises(ValueError, match='mean_motion'):
+        NmpcConfig(model='clohessy_wiltshire')  # an orbital model needs its rate
+    with pytest.raises(ValueError, match='mean_motion'):
+        NmpcConfig(mean_motion=1e-3)  # the double integrator has none
     with pytest.raises(ValueError, match='dim'):
         NmpcSolver(NmpcConfig(), 4)
 
@@ -235,10 +239,14 @@ def test_bad_inputs_rejected(shared_solver, index, value, match):
         shared_solver.solve(*args)
 
 
-@pytest.mark.parametrize('solver', ['sqp_qpoases', 'sqp_hpipm', 'ipopt'])
-def test_prediction_is_the_shared_exact_model(solver):
-    nmpc = NmpcSolver(NmpcConfig(solver=solver, rti=False), 2)
-    plant = DiscreteModel(make_model('double_integrator', 2), 0.1)
+@pytest.mark.parametrize('solver, model, mean_motion', [
+    ('sqp_qpoases', 'double_integrator', 0.0), ('sqp_hpipm', 'double_integrator', 0.0),
+    ('ipopt', 'double_integrator', 0.0), ('sqp_qpoases', 'clohessy_wiltshire', 1.1e-3),
+    ('sqp_hpipm', 'clohessy_wiltshire', 1.1e-3)])
+def test_prediction_is_the_shared_exact_model(solver, model, mean_motion):
+    nmpc = NmpcSolver(NmpcConfig(solver=solver, rti=False, model=model,
+                                 mean_motion=mean_motion), 2)
+    plant = DiscreteModel(make_model(model, 2, mean_motion), 0.1)
     np.testing.assert_array_equal(nmpc.a_d, plant.a_d)
     np.testing.assert_array_equal(nmpc.b_d, plant.b_d)
     result = nmpc.solve(*fixed_problem())

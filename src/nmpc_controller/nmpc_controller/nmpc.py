@@ -145,6 +145,7 @@ class NmpcConfig:
         if not isinstance(self.model, str):
             raise ValueError(f'model must be a model name string, got {self.model!r}')
         _check_real('mean_motion', self.mean_motion, positive=False)
+        make_model(self.model, SUPPORTED_DIMS[0], self.mean_motion)  # name + mean motion rule
         if not isinstance(self.solver_options, dict):
             raise ValueError('solver_options must be a dict')
 

@@ -127,9 +127,8 @@ class PathReference:
         t = dt * np.arange(1, n + 1)  # s
         s, v = self._profile(s0, v0, t)
         self._speed_samples = (np.concatenate([[s0], s]), np.concatenate([[v0], v]))
-        ref_pos = np.array([self._point_at(si) for si in s])
-        ref_vel = np.array([vi * self._tangent(si) for si, vi in zip(s, v)])
-        return ref_pos, ref_vel
+        ref_pos, tangent = self._points_at(s)
+        return ref_pos, v[:, None] * tangent
 
     # --- internals -------------------------------------------------------------------------
 
@@ -145,27 +144,36 @@ class PathReference:
         if self._seg_len.size == 0:
             return 0.0
         lo, hi = self._progress, min(self.length, self._progress + self.window_m)
-        start = self._arc[:-1]  # m, arc at each segment start
-        t_lo = np.clip((lo - start) / self._seg_len, 0.0, 1.0)
-        t_hi = np.clip((hi - start) / self._seg_len, 0.0, 1.0)
-        valid = (start <= hi) & (self._arc[1:] >= lo)
-        t = np.einsum('ij,ij->i', pos - self._points[:-1], self._seg_dir) / self._seg_len
+        # only the segments overlapping [lo, hi] (start <= hi and end >= lo)
+        i0 = max(int(np.searchsorted(self._arc[1:], lo, side='left')), 0)
+        i1 = min(int(np.searchsorted(self._arc[:-1], hi, side='right')), self._seg_len.size)
+        if i1 <= i0:
+            return self._progress
+        seg = slice(i0, i1)
+        start, length, direction = self._arc[:-1][seg], self._seg_len[seg], self._seg_dir[seg]
+        t_lo = np.clip((lo - start) / length, 0.0, 1.0)
+        t_hi = np.clip((hi - start) / length, 0.0, 1.0)
+        t = np.einsum('ij,ij->i', pos - self._points[:-1][seg], direction) / length
         t = np.clip(t, t_lo, t_hi)
-        foot = self._points[:-1] + (t * self._seg_len)[:, None] * self._seg_dir
-        dist = np.where(valid, np.linalg.norm(pos - foot, axis=1), np.inf)
-        best = int(np.argmin(dist))  # first minimum: the smallest arc on ties
-        return max(self._progress, float(start[best] + t[best] * self._seg_len[best]))
+        foot = self._points[:-1][seg] + (t * length)[:, None] * direction
+        best = int(np.argmin(np.linalg.norm(pos - foot, axis=1)))  # first: smallest arc
+        return max(self._progress, float(start[best] + t[best] * length[best]))
 
     def _segment(self, s: float) -> int:
         """Index of the segment holding arc ``s`` (a vertex belongs to the next segment)."""
         idx = int(np.searchsorted(self._arc, s, side='right')) - 1
         return min(max(idx, 0), self._seg_len.size - 1)
 
-    def _point_at(self, s: float) -> np.ndarray:
-        if self._seg_len.size == 0 or s >= self.length:
-            return self._points[-1].copy()
-        i = self._segment(s)
-        return self._points[i] + (s - self._arc[i]) * self._seg_dir[i]
+    def _points_at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points and unit tangents at the arc lengths ``s`` (vectorised)."""
+        if self._seg_len.size == 0:
+            return (np.repeat(self._points[-1:], len(s), axis=0),
+                    np.zeros((len(s), self.dim)))
+        idx = np.searchsorted(self._arc, s, side='right') - 1
+        idx = np.clip(idx, 0, self._seg_len.size - 1)
+        pts = self._points[idx] + (s - self._arc[idx])[:, None] * self._seg_dir[idx]
+        pts[s >= self.length] = self._points[-1]
+        return pts, self._seg_dir[idx]
 
     def _tangent(self, s: float) -> np.ndarray:
         if self._seg_len.size == 0:
