@@ -53,7 +53,8 @@ nmpc_controller:
       smoothness_weight: 10.0   # lambda_2
       keepout_margin: 0.1       # m
       max_obstacles: 8
-      solver: sqp_qpoases
+      solver: sqp_qpoases     # condensed QP, qpOASES hot start (make bench-nmpc)
+      rti: true               # one SQP step per control period (real-time iteration)
 
 recorder:
   ros__parameters:

@@ -92,6 +92,11 @@ REMAPPABLE = {
 }
 
 
+# One BLAS/OpenMP thread per node: the NMPC's small dense algebra only loses to thread
+# wake-ups on a loaded 2-core machine (p99 solve 5.2 ms with threads, 0.70 ms without).
+NODE_ENV = dict(os.environ, OMP_NUM_THREADS='1', OPENBLAS_NUM_THREADS='1')
+
+
 class UserError(Exception):
     """Bad input from the user: reported as one line, exit status 2."""
 
@@ -270,7 +275,8 @@ class Graph:
     def _spawn(self, name: str, mode: str) -> None:
         log = open(self.logs / f'{name}.log', mode)
         proc = subprocess.Popen(self.commands[name], stdout=log, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True)
+                                stdin=subprocess.DEVNULL, start_new_session=True,
+                                env=NODE_ENV)
         log.close()
         self.procs[name] = proc
         (self.logs / f'{name}.pid').write_text(f'{proc.pid}\n', encoding='utf-8')

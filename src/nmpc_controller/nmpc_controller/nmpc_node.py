@@ -210,6 +210,7 @@ class NmpcNode(Node):
                 return  # already answered this control period (faster odometry than control)
         if not self._inputs_ready(stamp_ns):
             return
+        sync_wait_ms = (time.perf_counter() - wall_in) * 1e3  # waiting for the planner
         if self.path is None:
             self.pending = False
             return  # no leg yet: nothing to track, the simulator waits for the first command
@@ -246,6 +247,7 @@ class NmpcNode(Node):
         values = {
             'solve_ms': result.solve_time_s * 1e3,
             'latency_ms': latency_ms,
+            'sync_wait_ms': sync_wait_ms,
             'iterations': result.iterations,
             'solver_status': result.status,
             'fallback': result.fallback,
@@ -310,7 +312,7 @@ class NmpcNode(Node):
         self.u_prev = u
         stamp = self.get_clock().now().to_msg()
         self.cmd_pub.publish(convert.accel_msg(u, stamp, self.frame_id))
-        values = {'solve_ms': 0.0, 'latency_ms': 0.0, 'iterations': 0,
+        values = {'solve_ms': 0.0, 'latency_ms': 0.0, 'sync_wait_ms': 0.0, 'iterations': 0,
                   'solver_status': 'odom_stale', 'fallback': 'odom_stale', 'max_slack_m': 0.0}
         self.status_pub.publish(convert.diagnostic_msg(STATUS_NAME, DiagnosticStatus.ERROR,
                                                        'odometry stale', values, stamp))
