@@ -10,9 +10,19 @@ parameters of ``config/mission.yaml``:
 * ``astar``: grid A* (20 x 20 cells, string-pulled) flown by the mission's NMPC;
 * ``apf_mpc``: the integrated APF-MPC of the mission graph (bit-identical to a graph run).
 
+Then the orbital scenarios (issue 7) on ``config/leo_world.yaml`` (3D, LVLH frame) with the
+parameters of ``config/leo_mission.yaml`` (Clohessy-Wiltshire plant, n for 450 km, dt 2 s,
+tsp ordering), all in the same shortest-tour order:
+
+* ``leo_3d_cw``: APF-MPC, the NMPC predicting with the CW model (as the plant);
+* ``leo_3d_di_on_cw``: APF-MPC, the NMPC predicting with the double integrator on the CW
+  plant (model mismatch, a user choice);
+* ``leo_3d_astar_cw``: grid A* in 3D (20^3 cells, 26 neighbours) flown by the CW NMPC.
+
 Writes ``bench/results/paper_table.json`` (``{"world", "methods": {"apf", "astar",
-"apf_mpc"}, "delta_v_lower_bound_mps"}``, metric names as in ``metrics.json``), prints the
-table, and draws the counterparts of the paper's figures 1-8 into ``bench/results/figures``.
+"apf_mpc"}, "delta_v_lower_bound_mps", "scenarios": {name: {..., "metrics"}}}``, metric
+names as in ``metrics.json``), prints both tables, and draws the counterparts of the paper's
+figures 1-8 (default world) into ``bench/results/figures``.
 """
 from __future__ import annotations
 
@@ -22,6 +32,7 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import datetime  # noqa: E402
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -37,7 +48,7 @@ from apf_planner.apf import path_is_clear, plan_leg  # noqa: E402
 from debris_core.world import load_world, World  # noqa: E402
 from debris_mission.baselines import (GridAstar, GridConfig, method_metrics,  # noqa: E402
                                       mission_order, paper_apf_measure, paper_apf_plan)
-from debris_mission.headless import load_mission_params  # noqa: E402
+from debris_mission.headless import load_mission_params, MissionParams  # noqa: E402
 from debris_queue.ordering import mission_sequence, tour_length  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -51,6 +62,13 @@ DOCK = {'marker': 's', 's': 110, 'color': 'hotpink', 'edgecolor': 'k', 'zorder':
 TARGET = {'marker': 'o', 's': 45, 'color': 'tab:blue', 'zorder': 5}
 COLUMNS = (('apf_paper', 'paper APF (paper measure)'), ('apf', 'paper APF + PD (flown)'),
            ('astar', 'grid A* + NMPC'), ('apf_mpc', 'APF-MPC (graph)'))
+LEO_WORLD = REPO / 'config' / 'leo_world.yaml'
+LEO_PARAMS = REPO / 'config' / 'leo_mission.yaml'
+SCENARIOS = (  # (key, method, NMPC prediction model or None = the params file's, label)
+    ('leo_3d_cw', 'apf_mpc', None, 'APF-MPC, CW NMPC'),
+    ('leo_3d_di_on_cw', 'apf_mpc', 'double_integrator', 'APF-MPC, DI NMPC (mismatch)'),
+    ('leo_3d_astar_cw', 'astar', None, 'grid A* 3D + CW NMPC'),
+)
 ROWS = (  # (label, getter on a method's dict, format)
     ('success', lambda m: m['success'], '{}'),
     ('final state', lambda m: m['headless']['state'], '{}'),
@@ -85,13 +103,13 @@ def _median(values: list[float]):
     return float(np.median(values)) if values else None
 
 
-def format_table(methods: dict) -> str:
-    """Markdown table: one column per method, the rows of :data:`ROWS`."""
-    head = '| metric | ' + ' | '.join(label for _, label in COLUMNS) + ' |'
-    lines = [head, '|---' * (len(COLUMNS) + 1) + '|']
+def format_table(methods: dict, columns: tuple = COLUMNS) -> str:
+    """Markdown table: one column per ``(key, label)`` of ``columns``, the rows of ROWS."""
+    head = '| metric | ' + ' | '.join(label for _, label in columns) + ' |'
+    lines = [head, '|---' * (len(columns) + 1) + '|']
     for label, get, fmt in ROWS:
         cells = []
-        for key, _ in COLUMNS:
+        for key, _ in columns:
             try:
                 value = get(methods[key])
             except (KeyError, TypeError):
@@ -99,6 +117,65 @@ def format_table(methods: dict) -> str:
             cells.append('-' if value is None else fmt.format(value))
         lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines)
+
+
+# ---------------------------------------------------------------- orbital scenarios
+
+def _rel(path: str | Path) -> str:
+    resolved = Path(path).resolve()
+    return str(resolved.relative_to(REPO)) if resolved.is_relative_to(REPO) else str(path)
+
+
+def scenario_params(params: MissionParams, nmpc_model: str | None) -> MissionParams:
+    """``params`` with the NMPC predicting with ``nmpc_model`` (None: unchanged).
+
+    The double integrator takes no mean motion (0); an orbital model keeps the file's.
+    """
+    if nmpc_model is None or nmpc_model == params.nmpc.model:
+        return params
+    mean_motion = params.nmpc.mean_motion if nmpc_model == 'clohessy_wiltshire' else 0.0
+    nmpc = dataclasses.replace(params.nmpc, model=nmpc_model, mean_motion=mean_motion)
+    return dataclasses.replace(params, nmpc=nmpc)
+
+
+def run_scenarios(world_path: str | Path, params_path: str | Path) -> dict:
+    """Fly every :data:`SCENARIOS` entry on one world; return ``{key: record}``.
+
+    A record holds the world, parameter file, method, plant and NMPC models, the order and
+    ``metrics`` (the keys of the ``methods`` entries, compute times included).
+    """
+    world = load_world(world_path)
+    base = load_mission_params(params_path)
+    order = mission_order(world, base)
+    out = {}
+    for key, method, nmpc_model, label in SCENARIOS:
+        params = scenario_params(base, nmpc_model)
+        metrics, _ = method_metrics(method, world, params, order)
+        head = metrics['headless']
+        metrics['compute_time_per_leg_s'] = head['compute_time_per_leg_s']
+        metrics['compute_time_mission_s'] = head['compute_time_mission_s']
+        record = {
+            'label': label, 'world': _rel(world_path), 'params': _rel(params_path),
+            'dim': world.dim, 'method': method,
+            'plant': {'model': params.model, 'mean_motion_radps': params.mean_motion_radps,
+                      'dt_s': params.dt, 'a_max_mps2': params.a_max},
+            'nmpc': {'model': params.nmpc.model, 'mean_motion': params.nmpc.mean_motion},
+            'ordering': params.ordering,
+            'order': [world.target_names[i] for i in order],
+            'metrics': metrics,
+        }
+        if method == 'astar':
+            record['grid'] = {'cells': GridConfig().cells, 'dim': world.dim,
+                              'note': f'grid A* in {world.dim}D: {GridConfig().cells}^'
+                                      f'{world.dim} cells, {3 ** world.dim - 1} neighbours; '
+                                      f'GridConfig margins are the default-world metres'}
+        out[key] = record
+    return out
+
+
+SCENARIO_NOTE = ('delta_v_lower_bound is the double-integrator rest-to-rest bound over the '
+                 'flown legs; on the CW plant the orbital terms can do part of the work, so '
+                 'there it is a reference, not a strict bound')
 
 
 # ---------------------------------------------------------------- figures
@@ -306,6 +383,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--params', default=str(REPO / 'config' / 'mission.yaml'))
     parser.add_argument('--out', default=str(RESULT_PATH))
     parser.add_argument('--figures', default=str(FIGURE_DIR))
+    parser.add_argument('--leo-world', default=str(LEO_WORLD))
+    parser.add_argument('--leo-params', default=str(LEO_PARAMS))
     args = parser.parse_args(argv)
     world = load_world(args.world)
     params = load_mission_params(args.params)
@@ -324,6 +403,7 @@ def main(argv: list[str] | None = None) -> int:
     paper['compute_time_mission_s'] = paper['headless']['compute_time_mission_s']
     methods['apf']['paper_measure'] = paper
     table_methods = dict(methods, apf_paper=paper)
+    scenarios = run_scenarios(args.leo_world, args.leo_params)
     result = {
         'world': str(Path(args.world).resolve().relative_to(REPO))
         if Path(args.world).resolve().is_relative_to(REPO) else str(args.world),
@@ -337,6 +417,8 @@ def main(argv: list[str] | None = None) -> int:
         'machine': {'python': sys.version.split()[0], 'platform': platform.platform(),
                     'cpus': os.cpu_count()},
         'date': datetime.datetime.now().isoformat(timespec='seconds'),
+        'scenarios': scenarios,
+        'scenarios_note': SCENARIO_NOTE,
     }
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -348,6 +430,14 @@ def main(argv: list[str] | None = None) -> int:
           f'-> dock)\n')
     print(format_table(table_methods))
     print(f'\ndelta-v lower bound (APF-MPC legs): {result["delta_v_lower_bound_mps"]:.3f} m/s')
+    first = next(iter(scenarios.values()))
+    print(f'\nOrbital scenarios on {first["world"]} ({first["dim"]}D, plant '
+          f'{first["plant"]["model"]}, n = {first["plant"]["mean_motion_radps"]:.6g} rad/s, '
+          f'dt {first["plant"]["dt_s"]:g} s; order: dock -> {" -> ".join(first["order"])} '
+          f'-> dock)\n')
+    print(format_table({k: v['metrics'] for k, v in scenarios.items()},
+                       tuple((k, v['label']) for k, v in scenarios.items())))
+    print(f'\n{SCENARIO_NOTE}')
     print(f'wrote {out}')
     for p in figures:
         print(f'wrote {p}')

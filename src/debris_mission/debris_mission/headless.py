@@ -42,7 +42,7 @@ import yaml
 
 from apf_planner.apf import ApfConfig, path_is_clear, plan_leg
 from chaser_sim.simulator import ChaserSimulator, NS_PER_S
-from debris_core.dynamics import make_model
+from debris_core.dynamics import make_model, SUPPORTED_DIMS
 from debris_core.world import World
 from debris_mission.metrics import Recording, StatusSample, metrics_from_recording
 from debris_queue.ordering import mission_sequence
@@ -79,6 +79,8 @@ class MissionParams:
     """m/s^2 per axis, chaser_sim: thruster saturation of the plant."""
     model: str = 'double_integrator'
     """chaser_sim: plant model name (debris_core.dynamics.MODEL_FACTORIES)."""
+    mean_motion_radps: float = 0.0
+    """rad/s, chaser_sim: the plant's mean motion (orbital models); 0 = not used."""
     max_sim_time_s: float = 900.0
     """s, chaser_sim: the simulation stops here (the mission times out); 0 = no limit."""
     ordering: str = 'polygon'
@@ -99,6 +101,15 @@ class MissionParams:
         if not _is_real(self.max_sim_time_s) or not self.max_sim_time_s >= 0.0:
             raise ValueError(f'MissionParams.max_sim_time_s must be >= 0 (0 = no limit), '
                              f'got {self.max_sim_time_s!r}')
+        if not _is_real(self.mean_motion_radps) or not self.mean_motion_radps >= 0.0:
+            raise ValueError(f'MissionParams.mean_motion_radps must be >= 0 (0 = not used), '
+                             f'got {self.mean_motion_radps!r}')
+        if not isinstance(self.model, str):
+            raise ValueError(f'MissionParams.model must be a model name, got {self.model!r}')
+        try:  # the model name and the mean-motion rule of the plant
+            make_model(self.model, SUPPORTED_DIMS[0], self.mean_motion_radps)
+        except ValueError as exc:
+            raise ValueError(f'MissionParams.model, mean_motion_radps: {exc}') from None
         if not isinstance(self.apf, ApfConfig):
             raise ValueError('MissionParams.apf must be an ApfConfig')
         if not isinstance(self.nmpc, NmpcConfig):
@@ -136,6 +147,7 @@ def load_mission_params(path: str | Path = DEFAULT_PARAMS_FILE) -> MissionParams
         dt=float(sim.get('dt', defaults.dt)),
         a_max=float(sim.get('a_max', defaults.a_max)),
         model=str(sim.get('model', defaults.model)),
+        mean_motion_radps=float(sim.get('mean_motion_radps', defaults.mean_motion_radps)),
         max_sim_time_s=float(sim.get('max_sim_time_s', defaults.max_sim_time_s)),
         ordering=str(queue.get('ordering', defaults.ordering)),
         apf=apf, nmpc=nmpc)
@@ -345,7 +357,8 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
     centers, radii = world.obstacle_centers, world.obstacle_radii
     tour = np.vstack([world.dock, world.targets[order], world.dock])
     n_legs = len(tour) - 1
-    sim = ChaserSimulator(make_model(params.model, dim), params.dt, params.a_max,
+    plant = make_model(params.model, dim, params.mean_motion_radps)
+    sim = ChaserSimulator(plant, params.dt, params.a_max,
                           np.concatenate([world.dock, np.zeros(dim)]))
     max_ns = int(round(params.max_sim_time_s * NS_PER_S))
 
