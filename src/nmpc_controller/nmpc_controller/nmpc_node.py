@@ -217,6 +217,12 @@ class NmpcNode(Node):
         if self.last_cmd_stamp is None and (
                 self.cmd_pub.get_subscription_count() < self.min_cmd_subscribers
                 or self.status_pub.get_subscription_count() < self.min_status_subscribers):
+            self.get_logger().info(
+                f'waiting for the command consumers: {self.cmd_pub.get_subscription_count()} '
+                f'of {self.min_cmd_subscribers} matched on {self.cmd_pub.topic_name}, '
+                f'{self.status_pub.get_subscription_count()} of '
+                f'{self.min_status_subscribers} on {self.status_pub.topic_name}',
+                throttle_duration_sec=2.0)
             return  # the consumers (plant, recorder) are not matched yet: nothing gets lost
         self.pending = False
         if self.path[0] != self.reference_stamp:
