@@ -204,3 +204,21 @@ def test_queue_latches_the_ordered_tour(repo):
     np.testing.assert_allclose(tour[0], [0.0, 0.0])
     np.testing.assert_allclose(tour[-1], [0.0, 0.0])
     h.close()
+
+
+def test_nmpc_rejects_absurd_odometry_and_resets_when_time_goes_backwards():
+    nmpc = nmpc_node(max_speed_mps=5.0)
+    h = Harness(nmpc)
+    h.world()
+    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
+                                    'map'))
+    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    h.send_odom(1.0, [0.0, -1.0, 0.1, 0.0])
+    assert h.spin_until(lambda: len(h.got['cmd']) == 1)
+    h.send_odom(1.1, [0.0, -1.0, 50.0, 0.0])        # 50 m/s: a navigation glitch
+    assert h.spin_until(lambda: nmpc.counters['rejected_odom'] == 1)
+    h.send_odom(0.2, [0.0, -1.0, 0.1, 0.0])         # the clock was reset
+    assert h.spin_until(lambda: nmpc.counters['time_resets'] == 1 and len(h.got['cmd']) == 2)
+    assert convert.time_ns(h.got['cmd'][-1].header.stamp) == 200_000_000
+    assert all(np.all(np.isfinite(convert.accel_from_msg(c, 2))) for c in h.got['cmd'])
+    h.close()
