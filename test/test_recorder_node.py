@@ -1,11 +1,9 @@
 """The recorder as a process: latched topics, discovery, SIGTERM/SIGINT finalize the bag."""
-import itertools
 import os
 from pathlib import Path
 import signal
 import subprocess
 import sys
-import time
 
 from geometry_msgs.msg import Pose, PoseArray
 from mcap.reader import make_reader
@@ -20,13 +18,12 @@ from std_msgs.msg import String
 import yaml
 
 from debris_mission.bag import find_mcap_file, read_metadata
+from conftest import DEADLINE_S, wait_for
 
-DEADLINE_S = 30.0        # s, wall: generous bound for every wait (2 shared cores)
-POLL_S = 0.05            # s, wall
+pytestmark = pytest.mark.usefixtures('ros_domain')
+
 N_ODOM = 50
 N_EXTRA = 7
-DOMAIN_SPAN = 100
-_DOMAINS = itertools.count()
 
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -34,23 +31,6 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=N_ODOM,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
-
-
-@pytest.fixture(autouse=True)
-def ros_domain():
-    """rclpy on a domain of its own (from the pid), so parallel runs do not meet."""
-    domain = 100 + (os.getpid() + next(_DOMAINS)) % DOMAIN_SPAN
-    rclpy.init(domain_id=domain)
-    yield domain
-    rclpy.try_shutdown()
-
-
-def wait_for(predicate, what: str) -> None:
-    deadline = time.monotonic() + DEADLINE_S
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f'timed out waiting for {what}')
-        time.sleep(POLL_S)
 
 
 def start_recorder(tmp_path: Path, domain: int, params: dict) -> tuple[subprocess.Popen, Path]:

@@ -3,7 +3,6 @@
 (SIGTERM/SIGINT losing nothing is test_recorder_node.py's
 test_recorder_captures_latched_and_discovered_topics_and_finalizes: exact counts.)
 """
-import itertools
 import os
 from pathlib import Path
 import signal
@@ -30,15 +29,12 @@ import yaml
 from debris_mission.bag import (BagWriter, BagWriterConfig, QosProfileRecord, find_mcap_file,
                                 read_metadata)
 from debris_mission.repair import main as repair_main, repair_bag
+from conftest import DEADLINE_S, wait_for
 
-DEADLINE_S = 30.0          # s, wall: generous bound for every wait (2 shared cores)
-POLL_S = 0.05              # s, wall
 CHUNK_BYTES = 4096         # small chunks: a kill loses at most this much uncompressed data
 FOOTER_CUT_BYTES = 40      # bytes cut off the end: into the footer record
 N_PUBLISHED = 123          # odometry messages published before the kill
 T0_NS = 1_700_000_000_000_000_000
-DOMAIN_SPAN = 100
-_DOMAINS = itertools.count()
 STORE = get_typestore(Stores.ROS2_JAZZY)
 LATCHED = QosProfileRecord(durability='transient_local', depth=1)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -186,22 +182,6 @@ def test_complete_bag_is_left_alone_and_errors_are_one_line(tmp_path, capsys):
 
 
 # --- the recorder process killed with SIGKILL ------------------------------------------------
-
-@pytest.fixture
-def ros_domain():
-    """rclpy on a domain of its own (from the pid), so parallel runs do not meet."""
-    domain = 150 + (os.getpid() + next(_DOMAINS)) % DOMAIN_SPAN
-    rclpy.init(domain_id=domain)
-    yield domain
-    rclpy.try_shutdown()
-
-
-def wait_for(predicate, what: str) -> None:
-    deadline = time.monotonic() + DEADLINE_S
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f'timed out waiting for {what}')
-        time.sleep(POLL_S)
 
 
 def test_sigkilled_recorder_is_repaired_up_to_the_last_complete_chunk(tmp_path, ros_domain):
