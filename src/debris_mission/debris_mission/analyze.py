@@ -27,9 +27,9 @@ from pathlib import Path
 import sys
 from typing import Any, Mapping, Sequence
 
-from debris_mission.metrics import (_PAPER_ROWS, _ROWS, _fmt, format_table, load_recording,
-                                    TopicNames,
-                                    metrics_from_recording)
+from debris_mission.metrics import (format_table, format_value, load_recording,
+                                    metrics_from_recording, MISSION_ROWS, PAPER_ROWS,
+                                    TopicNames)
 from debris_mission.plots import (DEFAULT_A_MAX_MPS2, plot_clearance,
                                   plot_compare_trajectories, plot_solve_time,
                                   plot_speed_accel, plot_trajectory)
@@ -88,10 +88,10 @@ def format_comparison(metrics: Sequence[Mapping[str, Any]], labels: Sequence[str
     if len(metrics) != len(labels):
         raise ValueError('give one label per metrics mapping')
     lines = []
-    for title, rows, section in (('mission', _ROWS, None), ('paper metrics', _PAPER_ROWS,
-                                                            'paper')):
+    tables = (('mission', MISSION_ROWS, None), ('paper metrics', PAPER_ROWS, 'paper'))
+    for title, rows, section in tables:
         sources = [m if section is None else m.get(section, {}) for m in metrics]
-        body = [(label, [_fmt(src.get(key)) for src in sources], unit)
+        body = [(label, [format_value(src.get(key)) for src in sources], unit)
                 for key, label, unit in rows if any(key in src for src in sources)]
         width = max([len(r[0]) for r in body] + [len(title)])
         cols = [max([len(lab)] + [len(r[1][k]) for r in body]) for k, lab in enumerate(labels)]

@@ -439,7 +439,7 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
     }
 
 
-_ROWS = (  # (key, label, unit)
+MISSION_ROWS = (  # (key, label, unit): the table of format_table
     ('success', 'success', ''),
     ('final_state', 'final state', ''),
     ('targets_visited', 'targets visited', ''),
@@ -457,7 +457,7 @@ _ROWS = (  # (key, label, unit)
     ('nmpc_fallbacks', 'NMPC fallbacks', ''),
     ('legs_planned', 'legs planned', ''),
 )
-_PAPER_ROWS = (
+PAPER_ROWS = (
     ('path_length_m', 'path length', 'm'),
     ('fuel', 'fuel (delta-v)', 'm/s'),
     ('smoothness', 'smoothness', 'm^2/s^4'),
@@ -469,13 +469,14 @@ _PAPER_ROWS = (
 )
 
 
-def _fmt(value: Any) -> str:
+def format_value(value: Any) -> str:
+    """Format one metric for a table: '-' for None, yes/no, floats to 6 significant digits."""
     if value is None:
         return '-'
     if isinstance(value, bool):
         return 'yes' if value else 'no'
     if isinstance(value, dict):
-        return ' / '.join(_fmt(value.get(k)) for k in ('median', 'p99'))
+        return ' / '.join(format_value(value.get(k)) for k in ('median', 'p99'))
     if isinstance(value, float):
         return f'{value:.6g}'
     return str(value)
@@ -484,9 +485,9 @@ def _fmt(value: Any) -> str:
 def format_table(metrics: Mapping[str, Any]) -> str:
     """Return the metrics as a two-section plain-text table (mission, paper's eight)."""
     lines = []
-    for title, rows, source in (('mission', _ROWS, metrics),
-                                ('paper metrics', _PAPER_ROWS, metrics.get('paper', {}))):
-        body = [(label, _fmt(source.get(key)), unit) for key, label, unit in rows
+    for title, rows, source in (('mission', MISSION_ROWS, metrics),
+                                ('paper metrics', PAPER_ROWS, metrics.get('paper', {}))):
+        body = [(label, format_value(source.get(key)), unit) for key, label, unit in rows
                 if key in source]
         width = max([len(r[0]) for r in body] + [len(title)])
         vwidth = max([len(r[1]) for r in body] + [5])
