@@ -164,7 +164,7 @@ def _without_timing(value):
 
 
 def test_dask_executor_on_a_local_cluster_matches_direct_evaluation(params):
-    pytest.importorskip('dask.distributed')
+    # dask[distributed] is pinned in requirements.txt: a missing install must fail, not skip
     bench = _load_campaign_bench()
     tasks = [CampaignTask(3, i, TINY, params) for i in range(3)]
     direct = [campaign_world(t) for t in tasks]
