@@ -384,12 +384,7 @@ def path_is_clear(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
 
 def thin_path(path: np.ndarray, min_distance: float) -> np.ndarray:
     """Drop points closer than ``min_distance`` to the previously kept one; keep both ends."""
-    path = np.asarray(path, dtype=float)
-    if path.ndim != 2 or path.shape[0] < 1 or path.shape[1] not in SUPPORTED_DIMS:
-        raise ValueError(f'path must have shape (K >= 1, dim in {SUPPORTED_DIMS}), '
-                         f'got {path.shape}')
-    if not np.all(np.isfinite(path)):
-        raise ValueError('path contains NaN or inf')
+    path = _check_path(path)
     if not _is_real(min_distance) or not math.isfinite(min_distance) or min_distance < 0.0:
         raise ValueError(f'min_distance must be a finite number >= 0 m, got {min_distance!r}')
     return _thin(path, min_distance)
@@ -755,13 +750,18 @@ def _check_problem(start, goal, centers, radii):
     return start, goal, centers, radii
 
 
-def _check_path_args(path, centers, radii):
+def _check_path(path) -> np.ndarray:
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[0] < 1 or path.shape[1] not in SUPPORTED_DIMS:
         raise ValueError(f'path must have shape (K >= 1, dim in {SUPPORTED_DIMS}), '
                          f'got {path.shape}')
     if not np.all(np.isfinite(path)):
         raise ValueError('path contains NaN or inf')
+    return path
+
+
+def _check_path_args(path, centers, radii):
+    path = _check_path(path)
     centers, radii = _check_obstacles(centers, radii, path.shape[1])
     return path, centers, radii
 
