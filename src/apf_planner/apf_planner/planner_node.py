@@ -21,6 +21,7 @@ from visualization_msgs.msg import MarkerArray
 from geometry_msgs.msg import PoseArray
 
 from apf_planner.apf import ApfConfig, path_is_clear, plan_leg
+from debris_core.mission import captured, goal_label
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
@@ -145,8 +146,7 @@ class PlannerNode(Node):
         pos, vel = x[:self.dim], x[self.dim:]
         if self.leg_stamp_ns >= 0:
             goal = self.tour[self.leg + 1]
-            if (np.linalg.norm(pos - goal) <= self.capture_radius
-                    and np.linalg.norm(vel) <= self.capture_speed):
+            if captured(pos, vel, goal, self.capture_radius, self.capture_speed):
                 self.get_logger().info(
                     f'{self._goal_label(self.leg)} reached at t = {stamp_ns * 1e-9:.1f} s '
                     f'(miss {np.linalg.norm(pos - goal):.3f} m, speed '
@@ -189,7 +189,7 @@ class PlannerNode(Node):
         self.get_logger().error(f'cannot plan {reason}')
 
     def _goal_label(self, leg: int) -> str:
-        return 'dock' if leg + 1 == len(self.tour) - 1 else f'target {leg + 1}'
+        return goal_label(leg, len(self.tour) - 1)
 
     def _publish_status(self, stamp_ns: int) -> None:
         n_legs = 0 if self.tour is None else len(self.tour) - 1

@@ -43,6 +43,8 @@ import yaml
 from apf_planner.apf import ApfConfig, path_is_clear, plan_leg
 from chaser_sim.simulator import ChaserSimulator, NS_PER_S
 from debris_core.dynamics import make_model, SUPPORTED_DIMS
+from debris_core.mission import (captured, goal_label, STATE_COMPLETE, STATE_EXECUTING,
+                                 STATE_FAILED, STATE_WAITING)
 from debris_core.world import World
 from debris_mission.metrics import Recording, StatusSample, metrics_from_recording
 from debris_queue.ordering import mission_sequence
@@ -50,10 +52,6 @@ from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
 from nmpc_controller.reference import PathReference
 
 # planner states of the topic contract (debris_core.ros.contract, which imports rclpy)
-STATE_WAITING = 'WAITING'
-STATE_EXECUTING = 'EXECUTING'
-STATE_COMPLETE = 'COMPLETE'
-STATE_FAILED = 'FAILED'
 STATE_TIMEOUT = 'TIMEOUT'  # headless only: the simulator reached max_sim_time_s
 TERMINAL_STATES = (STATE_COMPLETE, STATE_FAILED, STATE_TIMEOUT)
 DEFAULT_PARAMS_FILE = Path(__file__).resolve().parents[3] / 'config' / 'mission.yaml'
@@ -377,8 +375,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
         # -- planner step (planner_node._advance_mission)
         if active:
             goal = tour[leg + 1]
-            if (np.linalg.norm(pos - goal) <= params.capture_radius_m
-                    and np.linalg.norm(vel) <= params.capture_speed_mps):
+            if captured(pos, vel, goal, params.capture_radius_m, params.capture_speed_mps):
                 capture_idx.append(k)
                 leg += 1
                 active = False
@@ -391,7 +388,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
             plan_idx.append(k)
             if plan.path is None:
                 state = STATE_FAILED
-                reason = f'leg {leg} to {_goal_label(leg, n_legs)}: {plan.reason}'
+                reason = f'leg {leg} to {goal_label(leg, n_legs)}: {plan.reason}'
             else:
                 legs.append(np.asarray(plan.path, dtype=float))
                 leg_escape.append(plan.used_escape)
@@ -404,7 +401,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
         if max_ns > 0 and sim.t_ns >= max_ns:
             state = STATE_TIMEOUT
             reason = (f'max_sim_time_s {params.max_sim_time_s:g} reached on leg {leg} to '
-                      f'{_goal_label(leg, n_legs)}')
+                      f'{goal_label(leg, n_legs)}')
             break
         # -- controller step (nmpc_node._control_step)
         wall0 = time.perf_counter()
@@ -507,10 +504,6 @@ def as_xyz(points: np.ndarray) -> np.ndarray:
     out = np.zeros((len(pts), 3))
     out[:, :pts.shape[1]] = pts
     return out
-
-
-def _goal_label(leg: int, n_legs: int) -> str:
-    return 'dock' if leg + 1 == n_legs else f'target {leg + 1}'
 
 
 def _is_real(value: object) -> bool:

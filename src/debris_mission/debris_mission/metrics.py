@@ -68,10 +68,10 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
+from debris_core.mission import STATE_COMPLETE
 from debris_mission.bag import find_mcap_file
 
 NS_PER_S = 1_000_000_000
-STATE_COMPLETE = 'COMPLETE'
 MISSION_STATUS_NAME = 'mission'
 NMPC_STATUS_NAME = 'nmpc'
 OBSTACLE_NAMESPACE = 'obstacles'

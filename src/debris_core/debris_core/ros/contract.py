@@ -5,6 +5,10 @@ users remap with ``--ros-args -r /chaser/odom:=/fc/nav/odom``.
 """
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
+# /mission/status states, defined once in the ROS-free core and part of the contract.
+from debris_core.mission import (STATE_COMPLETE, STATE_EXECUTING, STATE_FAILED,  # noqa: F401
+                                 STATE_PLANNING, STATE_WAITING)
+
 TARGETS_TOPIC = '/debris/targets'      # geometry_msgs/PoseArray, dock first and last
 OBSTACLES_TOPIC = '/debris/obstacles'  # visualization_msgs/MarkerArray, SPHERE, scale = diameter
 PATH_TOPIC = '/planner/path'           # nav_msgs/Path, one leg
@@ -32,10 +36,4 @@ CLOCK_QOS = QoSProfile(durability=DurabilityPolicy.VOLATILE,
                        reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST, depth=1)
 
-# /mission/status states.
-STATE_WAITING = 'WAITING'
-STATE_PLANNING = 'PLANNING'
-STATE_EXECUTING = 'EXECUTING'
-STATE_COMPLETE = 'COMPLETE'
-STATE_FAILED = 'FAILED'
 DIAGNOSTICS_TOPIC = '/diagnostics'     # diagnostic_msgs/DiagnosticArray, ROS convention, 1 Hz
