@@ -222,3 +222,19 @@ def test_nmpc_rejects_absurd_odometry_and_resets_when_time_goes_backwards():
     assert convert.time_ns(h.got['cmd'][-1].header.stamp) == 200_000_000
     assert all(np.all(np.isfinite(convert.accel_from_msg(c, 2))) for c in h.got['cmd'])
     h.close()
+
+
+def test_command_stamp_equals_a_wall_clock_odometry_stamp_exactly():
+    nmpc = nmpc_node()
+    h = Harness(nmpc)
+    h.world()
+    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
+                                    'map'))
+    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    stamp_ns = 1_797_163_529_933_968_563          # a system-clock stamp (float s loses ns)
+    msg = convert.odom_msg(np.array([0.0, -1.0, 0.1, 0.0]), 2, convert.time_msg_ns(stamp_ns),
+                           'map', 'chaser')
+    h.odom.publish(msg)
+    assert h.spin_until(lambda: len(h.got['cmd']) == 1)
+    assert convert.time_ns(h.got['cmd'][0].header.stamp) == stamp_ns
+    h.close()

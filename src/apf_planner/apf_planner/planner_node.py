@@ -175,7 +175,7 @@ class PlannerNode(Node):
             self._fail(f'leg {self.leg}: planned path enters an obstacle (rejected)')
             return
         self.leg_stamp_ns = stamp_ns
-        self.path_pub.publish(convert.path_msg(result.path, convert.time_msg(stamp_ns * 1e-9),
+        self.path_pub.publish(convert.path_msg(result.path, convert.time_msg_ns(stamp_ns),
                                                self.frame_id))
         self.state = contract.STATE_EXECUTING
         length = float(np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum())
@@ -210,7 +210,7 @@ class PlannerNode(Node):
         }
         message = self.reason if self.state == contract.STATE_FAILED else self.state
         self.status_pub.publish(convert.diagnostic_msg(
-            STATUS_NAME, level, message, values, convert.time_msg(stamp_ns * 1e-9)))
+            STATUS_NAME, level, message, values, convert.time_msg_ns(stamp_ns)))
 
 
 def main(args: list[str] | None = None) -> int:

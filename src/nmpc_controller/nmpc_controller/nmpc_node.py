@@ -232,7 +232,7 @@ class NmpcNode(Node):
                                                   self.config.dt, velocity=x[self.dim:])
         result = self.solver.solve(x, self.u_prev, ref_pos, ref_vel, self.centers, self.radii)
         self.u_prev = result.u
-        self.cmd_pub.publish(convert.accel_msg(result.u, convert.time_msg(stamp_ns * 1e-9),
+        self.cmd_pub.publish(convert.accel_msg(result.u, convert.time_msg_ns(stamp_ns),
                                                self.frame_id))
         latency_ms = (time.perf_counter() - wall_in) * 1e3
         self.last_cmd_stamp = stamp_ns
@@ -261,7 +261,7 @@ class NmpcNode(Node):
         }
         self.status_pub.publish(convert.diagnostic_msg(
             STATUS_NAME, level, result.fallback or 'ok', values,
-            convert.time_msg(stamp_ns * 1e-9)))
+            convert.time_msg_ns(stamp_ns)))
 
     def _inputs_ready(self, stamp_ns: int) -> bool:
         """In lockstep, wait for the planner's answer to this odometry sample and its path."""

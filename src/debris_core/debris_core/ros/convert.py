@@ -24,6 +24,11 @@ def time_msg(t_s: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def time_msg_ns(t_ns: int) -> Time:
+    """Return a ``builtin_interfaces/Time`` for integer nanoseconds (exact, no float)."""
+    return Time(sec=int(t_ns) // 1_000_000_000, nanosec=int(t_ns) % 1_000_000_000)
+
+
 def time_s(stamp: Time) -> float:
     """Return a ``builtin_interfaces/Time`` in seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
