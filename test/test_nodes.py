@@ -238,3 +238,17 @@ def test_command_stamp_equals_a_wall_clock_odometry_stamp_exactly():
     assert h.spin_until(lambda: len(h.got['cmd']) == 1)
     assert convert.time_ns(h.got['cmd'][0].header.stamp) == stamp_ns
     h.close()
+
+
+def test_nmpc_checks_a_path_that_arrives_before_the_obstacles():
+    nmpc = nmpc_node()
+    h = Harness(nmpc)
+    # the leg goes straight through X; the obstacles are only published afterwards
+    h.path.publish(convert.path_msg(np.array([[0.0, 0.0], [3.0, 0.0]]), convert.time_msg(0),
+                                    'map'))
+    assert h.spin_until(lambda: nmpc.path_candidate is not None)
+    assert nmpc.path is None
+    h.world()
+    assert h.spin_until(lambda: nmpc.counters['rejected_paths'] == 1)
+    assert nmpc.path is None
+    h.close()

@@ -21,7 +21,8 @@ Faults it survives (each counted, logged and reported on ``/nmpc/status`` and ``
 * NaN/Inf or absurd odometry (``max_position_m``, ``max_speed_mps``): rejected, last good
   state kept; no command is ever computed from it and no NaN is ever published;
 * odometry time going backwards (a simulator reset): warm start and progress are dropped;
-* a path entering an obstacle: rejected, the previous leg is kept;
+* a path entering an obstacle: rejected, the previous leg is kept (a path that arrives
+  before ``/debris/obstacles`` is held until it can be checked);
 * solver failure: the solver's fallback (shifted previous plan, else braking);
 * losing the planner: after ``sync_timeout_s`` the NMPC keeps tracking the last leg, whose
   reference ends at rest on its goal;
@@ -83,6 +84,8 @@ class NmpcNode(Node):
         self.odom_received_ns = 0                               # node time of the last sample
         self.stale_since_ns = 0                                 # node time dead reckoned to
         self.path: tuple[int, np.ndarray] | None = None         # stamp ns, points (m, map)
+        self.path_candidate: tuple[int, np.ndarray] | None = None  # received, not yet checked
+        self.obstacles_received = False
         self.status: dict[str, str] | None = None               # latest planner status
         self.centers = np.zeros((0, self.dim))                  # m, map frame
         self.radii = np.zeros(0)                                # m
@@ -170,27 +173,38 @@ class NmpcNode(Node):
     def _on_path(self, msg: Path) -> None:
         try:
             points = convert.points_from_path(msg, self.dim)
+            if len(points) == 0:
+                raise ValueError('no poses')
         except ValueError as exc:
+            self.counters['rejected_paths'] += 1
             self.get_logger().error(f'rejected path: {exc}')
             return
-        if len(points) == 0:
-            self.counters['rejected_paths'] += 1
-            self.get_logger().error('rejected path: no poses')
-            return
-        clearance = path_clearance(points, self.centers, self.radii)
-        if clearance < 0.0:
-            self.counters['rejected_paths'] += 1
-            self.get_logger().error(f'rejected path: it enters an obstacle (clearance '
-                                    f'{clearance:.3f} m); keeping the previous leg')
-            return
-        self.path = (convert.time_ns(msg.header.stamp), points)
-        self.work_gc.trigger()
+        self.path_candidate = (convert.time_ns(msg.header.stamp), points)
+        self._adopt_path()
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
         try:
             self.centers, self.radii = convert.obstacles_from_markers(msg, self.dim)
         except ValueError as exc:
             self.get_logger().error(f'rejected obstacles: {exc}')
+            return
+        self.obstacles_received = True
+        self._adopt_path()
+
+    def _adopt_path(self) -> None:
+        """Take the received path once it can be checked against the obstacles."""
+        if self.path_candidate is None or not self.obstacles_received:
+            return  # a path that arrives before the obstacles waits for them
+        stamp_ns, points = self.path_candidate
+        self.path_candidate = None
+        clearance = path_clearance(points, self.centers, self.radii)
+        if clearance < 0.0:
+            self.counters['rejected_paths'] += 1
+            self.get_logger().error(f'rejected path: it enters an obstacle (clearance '
+                                    f'{clearance:.3f} m); keeping the previous leg')
+            return
+        self.path = (stamp_ns, points)
+        self.work_gc.trigger()
 
     def _on_mission_status(self, msg: DiagnosticArray) -> None:
         values = convert.diagnostic_values(msg, 'mission')
