@@ -440,6 +440,48 @@ def _total_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.
     return 2.0 * (x - goal) + cfg.repulsion_gain * g_rep
 
 
+def _point_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                cfg: ApfConfig, scaled: bool) -> tuple[np.ndarray, float]:
+    """Total gradient at one point ``x`` outside every sphere and the smallest surface gap (m).
+
+    The descent's inner loop: the same field as :func:`_total_grad` (equal to round-off),
+    with one distance computation shared by the gradient and the free-ball radius, and only
+    the spheres within the influence distance entering the repulsion.
+    """
+    attraction = 2.0 * (x - goal)
+    if centers.shape[0] == 0:
+        return attraction, math.inf
+    delta = x - centers  # (n, dim), m
+    dist_c = np.sqrt((delta * delta).sum(axis=1))  # m, to the centres
+    d = dist_c - radii  # m, to the surfaces
+    gap = float(d.min())
+    if gap <= 0.0:  # on or inside a sphere: the general field (+inf potential, guarded)
+        return _total_grad(x, goal, centers, radii, cfg, scaled), gap
+    influence = cfg.influence_distance
+    active = d < influence
+    if not active.any():
+        return attraction, gap
+    d_a = d[active]
+    bracket = 1.0 / d_a - 1.0 / influence
+    coef = -bracket / (d_a * d_a) / dist_c[active]  # dU/dd_i / ||x - c_i||
+    g_rep = coef @ delta[active]
+    if scaled:
+        exponent, length = cfg.goal_scaling_exponent, cfg.goal_scaling_length
+        diff = x - goal
+        rho = math.sqrt(float(diff @ diff))  # m, to the goal
+        u = 0.5 * float(bracket @ bracket)
+        rho_n = rho ** exponent
+        if length is None:  # Ge & Cui: rho^n
+            scale, dfactor = rho_n, 1.0
+        else:  # saturated: rho^n / (rho^n + L^n)
+            length_n = length ** exponent
+            scale = rho_n / (rho_n + length_n)
+            dfactor = length_n / (rho_n + length_n) ** 2
+        dscale = exponent * rho ** (exponent - 2.0) * dfactor if rho > 0.0 else 0.0
+        g_rep = scale * g_rep + (u * dscale) * diff
+    return attraction + cfg.repulsion_gain * g_rep, gap
+
+
 # ---------------------------------------------------------------- internals: descent
 
 def _descend(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
@@ -453,33 +495,36 @@ def _descend(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np
     segment touched a sphere; only possible with ``safe=False``) or 'diverged' (non-finite).
     """
     x = start.copy()
-    points = [x.copy()]
+    points = [x]
     window = cfg.stall_window
+    tolerance, eps, obstacles = cfg.goal_tolerance, cfg.step_size, centers.shape[0] > 0
     for k in range(max_steps + 1):
-        if np.linalg.norm(x - goal) < cfg.goal_tolerance:
+        to_goal = x - goal
+        if math.sqrt(float(to_goal @ to_goal)) < tolerance:
             return points, 'reached', k
         if switch_to is not None and _segment_clear(x, switch_to, centers, radii):
             return points, 'switched', k
         if k == max_steps:
             break
-        step = -cfg.step_size * _total_grad(x, goal, centers, radii, cfg, scaled)
-        length = float(np.linalg.norm(step))
+        grad, gap = _point_grad(x, goal, centers, radii, cfg, scaled)
+        step = -eps * grad
+        length = math.sqrt(float(step @ step))
         limit = clip
-        if safe and centers.shape[0]:
-            gap = float(np.min(np.linalg.norm(centers - x, axis=1) - radii))
+        if safe and obstacles:
             limit = min(limit, SAFE_STEP_FRACTION * gap)
         if length > limit:
             step *= limit / length
-        x_new = x + step
-        if not np.all(np.isfinite(x_new)):
+        x_new = x + step  # a new array: the points list never aliases a mutated one
+        if not math.isfinite(float(x_new.sum())):
             return points, 'diverged', k
-        points.append(x_new.copy())
-        if not safe and centers.shape[0] and not _segment_clear(x, x_new, centers, radii):
+        points.append(x_new)
+        if not safe and obstacles and not _segment_clear(x, x_new, centers, radii):
             return points, 'collided', k + 1
         x = x_new
-        if stall_exit and len(points) > window and \
-                np.linalg.norm(x - points[-1 - window]) < cfg.stall_distance:
-            return points, 'stalled', k + 1
+        if stall_exit and len(points) > window:
+            moved = x - points[-1 - window]
+            if math.sqrt(float(moved @ moved)) < cfg.stall_distance:
+                return points, 'stalled', k + 1
     return points, 'limit', max_steps
 
 
@@ -654,9 +699,18 @@ def _pairs_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
 
 def _segment_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
                    radii: np.ndarray) -> bool:
+    """Whether the segment a-b (points of shape (dim,)) stays outside every sphere."""
     if centers.shape[0] == 0:
         return True
-    return bool(np.min(_segment_gaps(a, b, centers, radii)) > 0.0)
+    ab = b - a
+    denom = float(ab @ ab)
+    ac = centers - a  # (n, dim)
+    if denom > 0.0:
+        t = np.minimum(np.maximum((ac @ ab) / denom, 0.0), 1.0)
+        miss = ac - t[:, None] * ab  # closest point to each centre, relative to the centre
+    else:
+        miss = ac
+    return bool(((miss * miss).sum(axis=1) > radii * radii).all())
 
 
 # ---------------------------------------------------------------- internals: validation

@@ -15,6 +15,7 @@ profile is integrated in closed form (piecewise constant acceleration ``+a_ref``
 """
 from __future__ import annotations
 
+import bisect
 import math
 import numbers
 
@@ -59,6 +60,10 @@ class PathReference:
         self._seg_len = np.linalg.norm(seg, axis=1)  # m
         self._seg_dir = seg / self._seg_len[:, None] if seg.shape[0] else seg
         self._arc = np.concatenate([[0.0], np.cumsum(self._seg_len)])  # m, at each waypoint
+        # per-call scalar look-ups go through bisect on lists (no NumPy call overhead)
+        self._arc_list = self._arc.tolist()
+        self._seg_start = self._arc[:-1]  # m, arc length at each segment's first point
+        self._seg_origin = self._points[:-1]  # m, each segment's first point
         self.v_cruise = float(v_cruise)
         self.a_ref = float(a_ref)
         self.window_m = float(window_m)
@@ -124,11 +129,10 @@ class PathReference:
             v0 = float(np.interp(s0, s_samples, v_samples))
         else:
             v0 = 0.0
-        t = dt * np.arange(1, n + 1)  # s
-        s, v = self._profile(s0, v0, t)
-        self._speed_samples = (np.concatenate([[s0], s]), np.concatenate([[v0], v]))
+        s, v = self._profile(s0, v0, n, float(dt))
+        self._speed_samples = (np.array([s0] + s), np.array([v0] + v))
         ref_pos, tangent = self._points_at(s)
-        return ref_pos, v[:, None] * tangent
+        return ref_pos, self._speed_samples[1][1:, None] * tangent
 
     # --- internals -------------------------------------------------------------------------
 
@@ -145,45 +149,56 @@ class PathReference:
             return 0.0
         lo, hi = self._progress, min(self.length, self._progress + self.window_m)
         # only the segments overlapping [lo, hi] (start <= hi and end >= lo)
-        i0 = max(int(np.searchsorted(self._arc[1:], lo, side='left')), 0)
-        i1 = min(int(np.searchsorted(self._arc[:-1], hi, side='right')), self._seg_len.size)
+        arc = self._arc_list
+        i0 = bisect.bisect_left(arc, lo, 1) - 1
+        i1 = min(bisect.bisect_right(arc, hi, 0, len(arc) - 1), self._seg_len.size)
         if i1 <= i0:
             return self._progress
-        seg = slice(i0, i1)
-        start, length, direction = self._arc[:-1][seg], self._seg_len[seg], self._seg_dir[seg]
-        t_lo = np.clip((lo - start) / length, 0.0, 1.0)
-        t_hi = np.clip((hi - start) / length, 0.0, 1.0)
-        t = np.einsum('ij,ij->i', pos - self._points[:-1][seg], direction) / length
-        t = np.clip(t, t_lo, t_hi)
-        foot = self._points[:-1][seg] + (t * length)[:, None] * direction
-        best = int(np.argmin(np.linalg.norm(pos - foot, axis=1)))  # first: smallest arc
-        return max(self._progress, float(start[best] + t[best] * length[best]))
+        start, length = self._seg_start[i0:i1], self._seg_len[i0:i1]
+        origin, direction = self._seg_origin[i0:i1], self._seg_dir[i0:i1]
+        # arc length of the foot of the perpendicular on each segment, kept on the segment
+        # and inside the window [lo, hi]
+        along = ((pos - origin) * direction).sum(axis=1)  # m, along each segment
+        arc_foot = np.minimum(np.maximum(start + along, np.maximum(start, lo)),
+                              np.minimum(start + length, hi))
+        foot = origin + (arc_foot - start)[:, None] * direction
+        miss = pos - foot
+        best = int(np.argmin((miss * miss).sum(axis=1)))  # first: smallest arc
+        return max(self._progress, float(arc_foot[best]))
 
     def _segment(self, s: float) -> int:
         """Index of the segment holding arc ``s`` (a vertex belongs to the next segment)."""
-        idx = int(np.searchsorted(self._arc, s, side='right')) - 1
+        idx = bisect.bisect_right(self._arc_list, s) - 1
         return min(max(idx, 0), self._seg_len.size - 1)
 
-    def _points_at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Points and unit tangents at the arc lengths ``s`` (vectorised)."""
+    def _points_at(self, s: list[float]) -> tuple[np.ndarray, np.ndarray]:
+        """Points and unit tangents at the ascending arc lengths ``s`` (m)."""
         if self._seg_len.size == 0:
             return (np.repeat(self._points[-1:], len(s), axis=0),
                     np.zeros((len(s), self.dim)))
-        idx = np.searchsorted(self._arc, s, side='right') - 1
-        idx = np.clip(idx, 0, self._seg_len.size - 1)
-        pts = self._points[idx] + (s - self._arc[idx])[:, None] * self._seg_dir[idx]
-        pts[s >= self.length] = self._points[-1]
-        return pts, self._seg_dir[idx]
+        arc, last = self._arc_list, self._seg_len.size - 1
+        idx = np.array([min(max(bisect.bisect_right(arc, x) - 1, 0), last) for x in s])
+        arc_s = np.array(s)
+        direction = self._seg_dir[idx]
+        pts = self._seg_origin[idx] + (arc_s - self._seg_start[idx])[:, None] * direction
+        if s[-1] >= self.length:
+            pts[arc_s >= self.length] = self._points[-1]
+        return pts, direction
 
     def _tangent(self, s: float) -> np.ndarray:
         if self._seg_len.size == 0:
             return np.zeros(self.dim)
         return self._seg_dir[self._segment(s)]
 
-    def _profile(self, s0: float, v0: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Arc length and speed at times ``t`` of the ramp-cruise-brake profile from ``s0``."""
-        a = self.a_ref
-        dist = max(self.length - s0, 0.0)  # m to go
+    def _profile(self, s0: float, v0: float, n: int,
+                 dt: float) -> tuple[list[float], list[float]]:
+        """Arc length (m) and speed (m/s) at ``(k + 1) dt``, k < n, of the profile from ``s0``.
+
+        Scalar arithmetic: ``n`` is the NMPC horizon (tens of samples), where NumPy's per-call
+        overhead would dominate.
+        """
+        a, length = self.a_ref, self.length
+        dist = max(length - s0, 0.0)  # m to go
         v0 = min(v0, self.v_cruise, math.sqrt(2.0 * a * dist))
         v_peak = min(self.v_cruise, math.sqrt(a * dist + 0.5 * v0 * v0))
         d_acc = (v_peak * v_peak - v0 * v0) / (2.0 * a)  # m
@@ -191,22 +206,22 @@ class PathReference:
         t1 = (v_peak - v0) / a  # s, end of the ramp
         t2 = t1 + (max(dist - d_acc - d_dec, 0.0) / v_peak if v_peak > 0.0 else 0.0)
         t3 = t2 + v_peak / a  # s, at rest on the goal
-        s = np.empty_like(t)
-        v = np.empty_like(t)
-        ramp = t < t1
-        cruise = (t >= t1) & (t < t2)
-        brake = (t >= t2) & (t < t3)
-        done = t >= t3
-        s[ramp] = s0 + v0 * t[ramp] + 0.5 * a * t[ramp] ** 2
-        v[ramp] = v0 + a * t[ramp]
-        s[cruise] = s0 + d_acc + v_peak * (t[cruise] - t1)
-        v[cruise] = v_peak
-        tau = t[brake] - t2
-        s[brake] = s0 + dist - d_dec + v_peak * tau - 0.5 * a * tau ** 2
-        v[brake] = v_peak - a * tau
-        s[done] = self.length
-        v[done] = 0.0
-        return np.minimum(s, self.length), np.maximum(v, 0.0)
+        s_out: list[float] = []
+        v_out: list[float] = []
+        for k in range(1, n + 1):
+            t = dt * k  # s
+            if t < t1:  # ramp
+                s, v = s0 + v0 * t + 0.5 * a * t * t, v0 + a * t
+            elif t < t2:  # cruise
+                s, v = s0 + d_acc + v_peak * (t - t1), v_peak
+            elif t < t3:  # brake
+                tau = t - t2
+                s, v = s0 + dist - d_dec + v_peak * tau - 0.5 * a * tau * tau, v_peak - a * tau
+            else:  # at rest on the goal
+                s, v = length, 0.0
+            s_out.append(min(s, length))
+            v_out.append(max(v, 0.0))
+        return s_out, v_out
 
 
 def _positive_real(value: object) -> bool:
