@@ -52,8 +52,9 @@ DETAILS_PATH = REPO / 'bench' / 'results' / 'campaign_worlds.json'
 DEFAULT_WORLDS = 500
 DEFAULT_SEED = 1
 # Targets and spheres per world: 4 and 6, not the default world's 6 and 9. Measured on this
-# 2-core machine: one world (3 to 5 NMPC flights + planner rates) costs 3.8 s CPU with 4/6 and
-# 9.0 s with 6/9, so 500 worlds take ~16 min vs ~38 min on 2 cores (see the README).
+# 2-core machine (the first 8 worlds of seed 1, one worker): one world (3 to 5 NMPC flights +
+# planner rates) costs 2.5 s CPU with 4/6 and 3.6 s with 6/9, so 500 worlds take ~11 min vs
+# ~16 min on 2 cores (see the README).
 DEFAULT_TARGETS = 4
 DEFAULT_OBSTACLES = 6
 SUCCESS_TARGET = 0.99  # issue 5: apf_mpc succeeds in >= 99 % of the worlds A* can solve
