@@ -325,6 +325,21 @@ def test_use_sim_time_in_a_parameter_file_is_rejected(tmp_path, capsys):
     assert f'{path}: apf_planner: use_sim_time is set by the launcher' in err[0]
 
 
+def test_the_queue_gets_the_planner_apf_block_and_may_not_set_its_own(tmp_path, capsys):
+    user = yaml.safe_load((REPO / 'config/mission.yaml').read_text())
+    params = mission_params(user, WORLD, 2, [0.0, 0.0], tmp_path / 'bag')
+    planner = params['apf_planner']['ros__parameters']['apf']
+    assert params['debris_queue']['ros__parameters']['apf'] == planner
+    user['debris_queue']['ros__parameters']['apf'] = {'safety_margin': 0.3}
+    path = tmp_path / 'mission.yaml'
+    path.write_text(yaml.safe_dump(user))
+    code = mission_main(['--world', str(WORLD), '--params', str(path),
+                         '--run-dir', str(tmp_path / 'run')])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert f'{path}: debris_queue: apf is copied from apf_planner by the launcher' in err[0]
+
+
 # -- whole missions ----------------------------------------------------------------------------
 def test_default_mission_flies_against_the_standin_without_simulator(tmp_path):
     code, run_dir = fly(tmp_path, dropout_start_s=DROPOUT_START_S, dropout_duration_s=DROPOUT_S)

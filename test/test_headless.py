@@ -11,7 +11,9 @@ import yaml
 
 from debris_core.world import load_world, parse_world
 from debris_mission.headless import (flight_metrics, fly_mission, load_mission_params,
-                                     MissionParams, STATE_FAILED, STATE_TIMEOUT)
+                                     mission_order, MissionParams, STATE_FAILED,
+                                     STATE_TIMEOUT)
+from debris_queue.ordering import mission_sequence
 from debris_mission.launcher import main as mission_main
 from debris_mission.metrics import held_delta_v, load_recording
 
@@ -41,6 +43,18 @@ def test_params_are_read_from_the_graph_parameter_file(params):
     assert params.apf.escape == planner['apf']['escape']
     assert params.nmpc.horizon == ctrl['nmpc']['horizon']
     assert params.a_max == data['chaser_sim']['ros__parameters']['a_max']
+
+
+def test_headless_orders_tsp_obstacle_with_the_planner_tuning(params):
+    world = parse_world(SMALL_WORLD)
+    tuned = replace(params, ordering='tsp_obstacle',
+                    apf=replace(params.apf, influence_distance=2.0, safety_margin=0.2))
+    expected = mission_sequence(world.dock, world.targets, 'tsp_obstacle',
+                                centers=world.obstacle_centers, radii=world.obstacle_radii,
+                                apf_config=tuned.apf)
+    assert mission_order(world, tuned) == expected
+    flight = fly_mission(world, tuned)  # the default order (was: ValueError, no obstacles)
+    assert flight.order == expected and flight.state == 'COMPLETE'
 
 
 def test_params_reject_a_control_period_other_than_the_step(params):

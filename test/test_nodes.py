@@ -10,10 +10,14 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from visualization_msgs.msg import MarkerArray
+import yaml
 
+from apf_planner.apf import ApfConfig
 from apf_planner.planner_node import PlannerNode
+from debris_core.generator import generate_world, GeneratorConfig, world_to_dict
 from debris_core.geometry import path_clearance
 from debris_core.ros import contract, convert
+from debris_queue.ordering import mission_sequence
 from debris_queue.queue_node import QueueNode
 from nmpc_controller.nmpc_node import NmpcNode
 
@@ -204,6 +208,29 @@ def test_queue_latches_the_ordered_tour(repo):
     np.testing.assert_allclose(tour[0], [0.0, 0.0])
     np.testing.assert_allclose(tour[-1], [0.0, 0.0])
     h.close()
+
+
+def test_queue_plans_tsp_obstacle_costs_with_its_apf_parameters(tmp_path):
+    # generated world 9 of seed 7: its tsp_obstacle order depends on the planner tuning
+    world = generate_world(7, 9, GeneratorConfig(n_targets=4, n_obstacles=6))
+    world_file = tmp_path / 'world.yaml'
+    world_file.write_text(yaml.safe_dump(world_to_dict(world)))
+    tuned = ApfConfig(influence_distance=2.0, safety_margin=0.25)
+    obstacles = {'centers': world.obstacle_centers, 'radii': world.obstacle_radii}
+    expected = mission_sequence(world.dock, world.targets, 'tsp_obstacle', **obstacles,
+                                apf_config=tuned)
+    assert expected != mission_sequence(world.dock, world.targets, 'tsp_obstacle', **obstacles)
+    queue = QueueNode(parameter_overrides=[
+        Parameter('world_file', value=str(world_file)),
+        Parameter('ordering', value='tsp_obstacle'),
+        Parameter('apf.influence_distance', value=2.0),
+        Parameter('apf.safety_margin', value=0.25)])
+    assert queue.apf == tuned
+    assert queue.order == expected
+    queue.destroy_node()
+    with pytest.raises(ValueError, match=r'apf\.\*.*influence_distance'):
+        QueueNode(parameter_overrides=[Parameter('world_file', value=str(world_file)),
+                                       Parameter('apf.influence_distance', value=-1.0)])
 
 
 def test_nmpc_rejects_absurd_odometry_and_resets_when_time_goes_backwards():

@@ -57,7 +57,8 @@ from apf_planner.apf import path_is_clear, plan_paper
 from debris_core.generator import GeneratorConfig, generate_world
 from debris_core.world import World
 from debris_mission.headless import (as_xyz, Flight, flight_metrics, fly_mission, LegPlan,
-                                     MissionParams, NmpcTracker, PdTracker, STATE_COMPLETE)
+                                     mission_order, MissionParams, NmpcTracker, PdTracker,
+                                     STATE_COMPLETE)
 from debris_mission.metrics import (metrics_from_recording, path_length, Recording,
                                     StatusSample)
 from debris_queue.ordering import (mission_sequence, obstacle_cost_matrix, tour_cost,
@@ -231,13 +232,6 @@ class GridAstar:
 
 
 # ---------------------------------------------------------------- flights
-
-def mission_order(world: World, params: MissionParams) -> list[int]:
-    """The target order every method flies (``params.ordering`` over the world)."""
-    return mission_sequence(world.dock, world.targets, params.ordering,
-                            centers=world.obstacle_centers, radii=world.obstacle_radii,
-                            apf_config=params.apf)
-
 
 def fly_apf_mpc(world: World, params: MissionParams, order: list[int] | None = None,
                 solver: NmpcSolver | None = None) -> Flight:

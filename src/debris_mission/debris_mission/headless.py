@@ -151,6 +151,17 @@ def load_mission_params(path: str | Path = DEFAULT_PARAMS_FILE) -> MissionParams
         apf=apf, nmpc=nmpc)
 
 
+def mission_order(world: World, params: MissionParams) -> list[int]:
+    """The queue node's target order: ``params.ordering`` over the world.
+
+    ``tsp_obstacle`` plans its edge costs with ``params.apf``, the planner's tuning, as the
+    queue node does with the ``apf.*`` parameters the launcher copies from the planner.
+    """
+    return mission_sequence(world.dock, world.targets, params.ordering,
+                            centers=world.obstacle_centers, radii=world.obstacle_radii,
+                            apf_config=params.apf)
+
+
 # ---------------------------------------------------------------- pluggable planner / tracker
 
 @dataclass
@@ -337,8 +348,8 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
                 tracker: Tracker | None = None) -> Flight:
     """Fly ``world`` headless; defaults are the mission graph (plan_leg + NMPC).
 
-    ``order`` (target indices) defaults to ``mission_sequence(dock, targets,
-    params.ordering)``; ``planner`` to :func:`apf_leg_planner` of ``params.apf``; ``tracker``
+    ``order`` (target indices) defaults to :func:`mission_order` (``params.ordering``, as the
+    queue node orders); ``planner`` to :func:`apf_leg_planner` of ``params.apf``; ``tracker``
     to a fresh :class:`NmpcTracker` (one solver per mission, as one node per mission).
     """
     params = params if params is not None else load_mission_params()
@@ -346,7 +357,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
         raise ValueError(f'world must be a debris_core.world.World, got {type(world).__name__}')
     dim = world.dim
     if order is None:
-        order = mission_sequence(world.dock, world.targets, params.ordering)
+        order = mission_order(world, params)
     order = [int(i) for i in order]
     if sorted(order) != list(range(len(world.targets))):
         raise ValueError(f'order must visit every target index once, got {order}')
@@ -513,7 +524,7 @@ def _is_real(value: object) -> bool:
 
 __all__ = [
     'MissionParams', 'load_mission_params', 'LegPlan', 'LegPlanner', 'Tracker',
-    'apf_leg_planner', 'NmpcTracker', 'PdTracker', 'Flight', 'fly_mission',
+    'mission_order', 'apf_leg_planner', 'NmpcTracker', 'PdTracker', 'Flight', 'fly_mission',
     'flight_recording', 'flight_metrics', 'as_xyz', 'STATE_COMPLETE', 'STATE_FAILED',
     'STATE_TIMEOUT',
 ]

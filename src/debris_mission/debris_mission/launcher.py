@@ -180,6 +180,11 @@ def check_mode_params(path: Path, user: dict, simulator: bool) -> None:
         if 'use_sim_time' in body['ros__parameters']:
             raise UserError(f'{path}: {name}: use_sim_time is set by the launcher '
                             f'(--sim-time or --wall-time): remove it from the file')
+    queue = user.get('debris_queue', {}).get('ros__parameters', {})
+    if any(key == 'apf' or key.startswith('apf.') for key in queue):
+        raise UserError(f'{path}: debris_queue: apf is copied from apf_planner by the '
+                        f'launcher (one planner tuning for the legs and the tsp_obstacle '
+                        f'costs): remove it from the file')
     if not simulator and SIMULATOR in user:
         raise UserError(f'{path}: {SIMULATOR}: no simulator runs with --no-sim: remove the '
                         f'section (the flight computer owns the vehicle state)')
@@ -203,6 +208,9 @@ def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: 
     for name in SIM_TIME_NODES:
         section(name)['use_sim_time'] = bool(sim_time)
     section('debris_queue')['world_file'] = str(world_file.resolve())
+    for key, value in section('apf_planner').items():  # tsp_obstacle: the planner's legs
+        if key == 'apf' or key.startswith('apf.'):
+            section('debris_queue')[key] = copy.deepcopy(value)
     if simulator:
         sim = section(SIMULATOR)
         sim['initial_position'] = [float(v) for v in dock]

@@ -4,14 +4,19 @@ Publishes (latched): ``/debris/targets`` (PoseArray, visiting order, dock first 
 ``/debris/obstacles`` (MarkerArray, SPHERE markers, scale = diameter). The world is static, so
 both are published once at start-up; late subscribers get them through transient-local
 durability.
+
+The ``apf.*`` parameters are the planner's tuning (the launcher copies the planner's block):
+the ``tsp_obstacle`` ordering plans its edge costs with them, so the costs are the lengths of
+the legs the planner will fly.
 """
 from __future__ import annotations
 
 import numpy as np
 from rclpy.node import Node
 
+from apf_planner.apf import ApfConfig
 from debris_core.ros import contract, convert
-from debris_core.ros.params import reject_unknown_parameters
+from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
 from debris_core.world import load_world
 from debris_queue.ordering import mission_sequence, ORDERING_METHODS
@@ -27,6 +32,7 @@ class QueueNode(Node):
         self.world_file = self.declare_parameter('world_file', '').value
         self.ordering = self.declare_parameter('ordering', 'polygon').value
         self.dim = self.declare_parameter('dim', 2).value
+        self.apf = declare_config(self, 'apf', ApfConfig)  # tsp_obstacle edge costs
         reject_unknown_parameters(self)
         if not self.world_file:
             raise ValueError('parameter world_file: required (path of the world YAML)')
@@ -37,10 +43,9 @@ class QueueNode(Node):
         if self.world.dim != self.dim:
             raise ValueError(f'{self.world_file}: world is {self.world.dim}D but parameter dim '
                              f'is {self.dim}')
-        # tsp_obstacle: edge costs are legs planned with the default ApfConfig
         order = mission_sequence(self.world.dock, self.world.targets, self.ordering,
                                  centers=self.world.obstacle_centers,
-                                 radii=self.world.obstacle_radii)
+                                 radii=self.world.obstacle_radii, apf_config=self.apf)
         self.order = order
         tour = np.vstack([self.world.dock, self.world.targets[order], self.world.dock])
 
