@@ -165,6 +165,21 @@ def test_nmpc_commands_within_bounds_never_nan_and_brakes_on_stale_odometry():
     h.close()
 
 
+def test_stale_dead_reckoning_uses_the_prediction_model():
+    # 10 km radially out on a LEO orbit, at rest: Clohessy-Wiltshire accelerates the chaser
+    # outwards at 3 n^2 x = 0.038 m/s^2, which the double integrator would not see
+    n = 1.119e-3  # rad/s
+    nmpc = nmpc_node(**{'nmpc.model': 'clohessy_wiltshire', 'nmpc.mean_motion': n})
+    h = Harness(nmpc)
+    h.send_odom(0.0, [1.0e4, 0.0, 0.0, 0.0])
+    assert h.spin_until(lambda: nmpc.odom is not None)
+    assert h.spin_until(lambda: nmpc.stale_state is not None and len(h.got['cmd']) >= 2)
+    assert nmpc.stale_state[2] > 0.0  # m/s, outward drift dead reckoned
+    brake = np.array([convert.accel_from_msg(c, 2) for c in h.got['cmd']])
+    assert brake[-1, 0] < 0.0 and np.all(np.abs(brake) <= 0.2 + 1e-9)
+    h.close()
+
+
 def test_nmpc_rejects_a_path_into_an_obstacle():
     nmpc = nmpc_node()
     h = Harness(nmpc)

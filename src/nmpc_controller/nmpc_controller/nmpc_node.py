@@ -16,7 +16,7 @@ Faults it survives (each counted, logged and reported on ``/nmpc/status`` and ``
 * odometry older than ``odom_timeout_s`` of node time (ROS time: sim time when a clock is
   published, else wall time; in lockstep the clock stops with the odometry, so nothing is
   ever injected there): brake within the bounds on the state dead reckoned from the last
-  sample (double integrator over the elapsed node time), then hold zero thrust; the NMPC
+  sample (the prediction model over the elapsed node time), then hold zero thrust; the NMPC
   resumes on the first fresh sample;
 * NaN/Inf or absurd odometry (``max_position_m``, ``max_speed_mps``): rejected, last good
   state kept; no command is ever computed from it and no NaN is ever published;
@@ -40,7 +40,7 @@ import numpy as np
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
-from debris_core.dynamics import double_integrator
+from debris_core.dynamics import make_model
 from debris_core.geometry import path_clearance
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
@@ -77,7 +77,8 @@ class NmpcNode(Node):
         reject_unknown_parameters(self)
         self._validate()
         self.solver = NmpcSolver(self.config, self.dim)
-        self.dead_reckoning = double_integrator(self.dim)
+        # stale odometry: the prediction model (CW in orbit), last command held
+        self.dead_reckoning = make_model(self.config.model, self.dim, self.config.mean_motion)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.odom: tuple[int, np.ndarray, float] | None = None  # stamp ns, state, wall s
