@@ -180,6 +180,48 @@ def test_stale_dead_reckoning_uses_the_prediction_model():
     h.close()
 
 
+def test_nmpc_tracks_the_last_path_when_the_planner_goes_silent():
+    # lockstep, but no planner answers: after sync_timeout_s of wall time the NMPC flies on
+    nmpc = nmpc_node(sync_with_planner=True, sync_timeout_s=0.3)
+    h = Harness(nmpc)
+    h.world()
+    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
+                                    'map'))
+    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    h.send_odom(0.0, [0.0, -1.0, 0.0, 0.0])
+    assert h.spin_until(lambda: len(h.got['cmd']) == 1 and len(h.got['nmpc']) == 1)
+    assert nmpc.counters['sync_timeouts'] == 1
+    status = convert.diagnostic_values(h.got['nmpc'][-1], 'nmpc')
+    assert float(status['sync_wait_ms']) >= 300.0 and status['fallback'] == ''
+    u = convert.accel_from_msg(h.got['cmd'][0], 2)
+    assert u[0] > 0.0 and np.all(np.abs(u) <= 0.2 + 1e-9)  # towards the path's goal (+x)
+    h.close()
+
+
+def test_nmpc_counts_and_reports_solves_longer_than_the_control_period():
+    # a 0.1 ms control period: every solve of this NMPC overruns it
+    nmpc = nmpc_node(**{'nmpc.dt': 1e-4, 'odom_timeout_s': 0.5})
+    h = Harness(nmpc)
+    diagnostics = []
+    h.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, diagnostics.append,
+                               contract.STREAM_QOS)
+    h.world()
+    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
+                                    'map'))
+    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    for k in range(3):
+        h.send_odom(0.1 * k, [0.0, -1.0, 0.0, 0.0])
+        assert h.spin_until(lambda: len(h.got['cmd']) == k + 1)
+    assert nmpc.counters['overruns'] == 3 and nmpc.counters['steps'] == 3
+
+    def reported():
+        values = [convert.diagnostic_values(m, 'nmpc_controller: control') for m in diagnostics]
+        return [v for v in values if v is not None and v.get('overruns') == '3']
+    assert h.spin_until(lambda: reported())
+    assert all(np.all(np.isfinite(convert.accel_from_msg(c, 2))) for c in h.got['cmd'])
+    h.close()
+
+
 def test_nmpc_rejects_a_path_into_an_obstacle():
     nmpc = nmpc_node()
     h = Harness(nmpc)
