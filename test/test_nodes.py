@@ -25,6 +25,7 @@ DEADLINE_S = 30.0
 CENTERS = np.array([[1.5, 0.1]])
 RADII = np.array([0.4])
 TOUR = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 0.0]])
+LEG = np.array([[0.0, -1.0], [3.0, -1.0]])  # m, a leg clear of the obstacle X
 
 
 @pytest.fixture(autouse=True)
@@ -63,6 +64,12 @@ class Harness:
         self.targets.publish(convert.pose_array_msg(TOUR, stamp, 'map'))
         self.obstacles.publish(convert.obstacle_markers_msg(CENTERS, RADII, ('X',), stamp,
                                                             'map', 2))
+
+    def give_leg(self, nmpc, points=LEG):
+        """Publish the world and a leg; wait until ``nmpc`` has both."""
+        self.world()
+        self.path.publish(convert.path_msg(points, convert.time_msg(0), 'map'))
+        assert self.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
 
     def send_odom(self, t, x):
         self.odom.publish(convert.odom_msg(np.asarray(x, float), 2, convert.time_msg(t), 'map',
@@ -137,10 +144,7 @@ def nmpc_node(**params):
 def test_nmpc_commands_within_bounds_never_nan_and_brakes_on_stale_odometry():
     nmpc = nmpc_node()
     h = Harness(nmpc)
-    h.world()
-    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
-                                    'map'))
-    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    h.give_leg(nmpc)
     for k in range(5):
         h.send_odom(0.1 * k, [0.0, -1.0, 0.3, 0.0])
         assert h.spin_until(lambda: len(h.got['cmd']) == k + 1)
@@ -184,10 +188,7 @@ def test_nmpc_tracks_the_last_path_when_the_planner_goes_silent():
     # lockstep, but no planner answers: after sync_timeout_s of wall time the NMPC flies on
     nmpc = nmpc_node(sync_with_planner=True, sync_timeout_s=0.3)
     h = Harness(nmpc)
-    h.world()
-    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
-                                    'map'))
-    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    h.give_leg(nmpc)
     h.send_odom(0.0, [0.0, -1.0, 0.0, 0.0])
     assert h.spin_until(lambda: len(h.got['cmd']) == 1 and len(h.got['nmpc']) == 1)
     assert nmpc.counters['sync_timeouts'] == 1
@@ -205,10 +206,7 @@ def test_nmpc_counts_and_reports_solves_longer_than_the_control_period():
     diagnostics = []
     h.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, diagnostics.append,
                                contract.STREAM_QOS)
-    h.world()
-    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
-                                    'map'))
-    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    h.give_leg(nmpc)
     for k in range(3):
         h.send_odom(0.1 * k, [0.0, -1.0, 0.0, 0.0])
         assert h.spin_until(lambda: len(h.got['cmd']) == k + 1)
@@ -293,10 +291,7 @@ def test_queue_plans_tsp_obstacle_costs_with_its_apf_parameters(tmp_path):
 def test_nmpc_rejects_absurd_odometry_and_resets_when_time_goes_backwards():
     nmpc = nmpc_node(max_speed_mps=5.0)
     h = Harness(nmpc)
-    h.world()
-    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
-                                    'map'))
-    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    h.give_leg(nmpc)
     h.send_odom(1.0, [0.0, -1.0, 0.1, 0.0])
     assert h.spin_until(lambda: len(h.got['cmd']) == 1)
     h.send_odom(1.1, [0.0, -1.0, 50.0, 0.0])        # 50 m/s: a navigation glitch
@@ -311,10 +306,7 @@ def test_nmpc_rejects_absurd_odometry_and_resets_when_time_goes_backwards():
 def test_command_stamp_equals_a_wall_clock_odometry_stamp_exactly():
     nmpc = nmpc_node()
     h = Harness(nmpc)
-    h.world()
-    h.path.publish(convert.path_msg(np.array([[0.0, -1.0], [3.0, -1.0]]), convert.time_msg(0),
-                                    'map'))
-    assert h.spin_until(lambda: nmpc.path is not None and len(nmpc.radii) == 1)
+    h.give_leg(nmpc)
     stamp_ns = 1_797_163_529_933_968_563          # a system-clock stamp (float s loses ns)
     msg = convert.odom_msg(np.array([0.0, -1.0, 0.1, 0.0]), 2, convert.time_msg_ns(stamp_ns),
                            'map', 'chaser')
