@@ -33,7 +33,6 @@ import platform
 import shutil
 import signal
 import struct
-import subprocess
 import sys
 import tempfile
 import threading
@@ -47,11 +46,11 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-import yaml
 from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_core.ros import contract
 from debris_mission.bag import read_metadata
+from debris_mission.launcher import start_recorder
 
 RESULT_PATH = Path(__file__).resolve().parent / 'results' / 'recorder.json'
 BASE_RATE_HZ = 1000.0          # Hz, the odometry rate the issue asks for
@@ -173,21 +172,6 @@ class RssSampler(threading.Thread):
         self.join()
 
 
-def start_recorder(bag_dir: Path, domain: int, work: Path) -> tuple[subprocess.Popen, Path]:
-    """Start the recorder process with the mission's settings, recording the graph's topics."""
-    params = work / f'{bag_dir.name}.yaml'
-    params.write_text(yaml.safe_dump({'recorder': {'ros__parameters': {
-        'output_dir': str(bag_dir), 'discover_all_topics': False, 'compression': 'zstd'}}}))
-    log = work / f'{bag_dir.name}.log'
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    with open(log, 'wb') as out:
-        proc = subprocess.Popen(
-            [sys.executable, '-m', 'debris_mission.recorder_node', '--ros-args',
-             '--params-file', str(params)],
-            stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
-    return proc, log
-
-
 def wait_until(predicate, timeout_s: float, what: str) -> None:
     deadline = time.monotonic() + timeout_s
     while not predicate():
@@ -208,7 +192,8 @@ def run_once(node, rate_hz: float, duration_s: float, domain: int, work: Path,
     msgs = {topic: data for topic, (_, _, data) in graph.items()}
     pubs = {topic: node.create_publisher(msg_type, topic, qos)
             for topic, (msg_type, qos, _) in graph.items()}
-    proc, log = start_recorder(bag_dir, domain, work)
+    proc, log = start_recorder({'output_dir': str(bag_dir), 'discover_all_topics': False,
+                                'compression': 'zstd'}, work, bag_dir.name, domain)
     sampler = RssSampler(proc.pid)
     sampler.start()
     published = {topic: 0 for topic in pubs}

@@ -1,9 +1,5 @@
 """The recorder as a process: latched topics, discovery, SIGTERM/SIGINT finalize the bag."""
-import os
-from pathlib import Path
 import signal
-import subprocess
-import sys
 
 from geometry_msgs.msg import Pose, PoseArray
 from mcap.reader import make_reader
@@ -15,9 +11,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from std_msgs.msg import String
-import yaml
 
 from debris_mission.bag import find_mcap_file, read_metadata
+from debris_mission.launcher import start_recorder
 from conftest import DEADLINE_S, wait_for
 
 pytestmark = pytest.mark.usefixtures('ros_domain')
@@ -31,19 +27,6 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=N_ODOM,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
-
-
-def start_recorder(tmp_path: Path, domain: int, params: dict) -> tuple[subprocess.Popen, Path]:
-    params_file = tmp_path / 'recorder.yaml'
-    params_file.write_text(yaml.safe_dump({'recorder': {'ros__parameters': params}}))
-    log = tmp_path / 'recorder.log'
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    with open(log, 'wb') as out:
-        proc = subprocess.Popen(
-            [sys.executable, '-m', 'debris_mission.recorder_node', '--ros-args',
-             '--params-file', str(params_file)],
-            stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
-    return proc, log
 
 
 def targets_msg() -> PoseArray:
@@ -66,7 +49,7 @@ def test_recorder_captures_latched_and_discovered_topics_and_finalizes(
         # Latched BEFORE the recorder exists: it must still be recorded.
         targets_pub = node.create_publisher(PoseArray, '/debris/targets', LATCHED_QOS)
         targets_pub.publish(targets_msg())
-        proc, log = start_recorder(tmp_path, ros_domain, {
+        proc, log = start_recorder(work=tmp_path, domain=ros_domain, params={
             'output_dir': str(bag_dir), 'discovery_period_s': 0.1, 'compression': 'lz4',
             'topics': ['/debris/targets:geometry_msgs/msg/PoseArray',
                        '/chaser/odom:nav_msgs/msg/Odometry'],
@@ -128,7 +111,7 @@ def test_recorder_captures_latched_and_discovered_topics_and_finalizes(
 
 
 def test_bad_parameter_is_one_line_error_and_exit_2(tmp_path, ros_domain):
-    proc, log = start_recorder(tmp_path, ros_domain, {
+    proc, log = start_recorder(work=tmp_path, domain=ros_domain, params={
         'output_dir': str(tmp_path / 'bag'), 'topics': ['/chaser/odom']})
     assert proc.wait(timeout=DEADLINE_S) == 2
     output = log.read_text()

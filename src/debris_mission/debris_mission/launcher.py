@@ -114,6 +114,26 @@ def executable(package: str, name: str) -> Path:
     return path
 
 
+def start_recorder(params: dict, work: Path, name: str = 'recorder',
+                   domain: int | None = None) -> tuple[subprocess.Popen, Path]:
+    """Start the recorder alone in its own process, as benchmarks and tests need it.
+
+    ``params`` are its ``ros__parameters`` (written to ``work/<name>.yaml``); its output goes
+    to ``work/<name>.log``; ``domain`` sets ``ROS_DOMAIN_ID`` (default: the environment's).
+    Returns the process and the log path.
+    """
+    params_file = work / f'{name}.yaml'
+    params_file.write_text(yaml.safe_dump({RECORDER[2]: {'ros__parameters': params}}))
+    log = work / f'{name}.log'
+    env = dict(os.environ) if domain is None else dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    with open(log, 'wb') as out:
+        proc = subprocess.Popen(
+            [sys.executable, '-m', 'debris_mission.recorder_node', '--ros-args',
+             '--params-file', str(params_file)],
+            stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+    return proc, log
+
+
 def load_params(path: Path) -> dict:
     """Read a ``node_name: ros__parameters:`` YAML file and check its structure."""
     try:
