@@ -205,6 +205,9 @@ class NmpcNode(Node):
                                     f'{clearance:.3f} m); keeping the previous leg')
             return
         self.path = (stamp_ns, points)
+        length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+        self.get_logger().info(f'tracking the leg planned at t = {stamp_ns * 1e-9:.3f} s: '
+                               f'{len(points)} points, {length:.2f} m')
         self.work_gc.trigger()
 
     def _on_mission_status(self, msg: DiagnosticArray) -> None:
@@ -228,6 +231,9 @@ class NmpcNode(Node):
         sync_wait_ms = (time.perf_counter() - wall_in) * 1e3  # waiting for the planner
         if self.path is None:
             self.pending = False
+            held = 'a path waits for /debris/obstacles' if self.path_candidate else 'no path'
+            self.get_logger().info(f'odometry at t = {stamp_ns * 1e-9:.3f} s, no leg to track '
+                                   f'yet ({held})', throttle_duration_sec=2.0)
             return  # no leg yet: nothing to track, the simulator waits for the first command
         if self.last_cmd_stamp is None and (
                 self.cmd_pub.get_subscription_count() < self.min_cmd_subscribers
