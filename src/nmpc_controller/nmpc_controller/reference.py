@@ -113,14 +113,16 @@ class PathReference:
         the speed the previous call's profile had at the current progress (0 at the first
         call). Updates the monotone progress.
         """
-        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
+        if type(n) is not int and (isinstance(n, bool) or not isinstance(n, numbers.Integral)):
             raise ValueError(f'n must be an integer >= 1, got {n!r}')
-        if not _positive_real(dt):
+        if n < 1:
+            raise ValueError(f'n must be an integer >= 1, got {n!r}')
+        if not (type(dt) is float and 0.0 < dt < math.inf) and not _positive_real(dt):
             raise ValueError(f'dt must be a finite positive number of seconds, got {dt!r}')
         s0 = self.project(position)
         if velocity is not None:
             vel = np.asarray(velocity, dtype=float)
-            if vel.shape != (self.dim,) or not np.all(np.isfinite(vel)):
+            if vel.shape != (self.dim,) or not _all_finite(vel):
                 raise ValueError(f'velocity must be a finite array of shape ({self.dim},), '
                                  f'got shape {vel.shape}')
             v0 = max(0.0, float(vel @ self._tangent(s0)))
@@ -138,7 +140,7 @@ class PathReference:
 
     def _check_position(self, position: np.ndarray) -> np.ndarray:
         pos = np.asarray(position, dtype=float)
-        if pos.shape != (self.dim,) or not np.all(np.isfinite(pos)):
+        if pos.shape != (self.dim,) or not _all_finite(pos):
             raise ValueError(f'position must be a finite array of shape ({self.dim},), '
                              f'got shape {pos.shape}')
         return pos
@@ -176,9 +178,9 @@ class PathReference:
         if self._seg_len.size == 0:
             return (np.repeat(self._points[-1:], len(s), axis=0),
                     np.zeros((len(s), self.dim)))
-        arc, last = self._arc_list, self._seg_len.size - 1
-        idx = np.array([min(max(bisect.bisect_right(arc, x) - 1, 0), last) for x in s])
         arc_s = np.array(s)
+        idx = np.minimum(np.maximum(self._arc.searchsorted(arc_s, side='right') - 1, 0),
+                         self._seg_len.size - 1)
         direction = self._seg_dir[idx]
         pts = self._seg_origin[idx] + (arc_s - self._seg_start[idx])[:, None] * direction
         if s[-1] >= self.length:
@@ -222,6 +224,11 @@ class PathReference:
             s_out.append(min(s, length))
             v_out.append(max(v, 0.0))
         return s_out, v_out
+
+
+def _all_finite(arr: np.ndarray) -> bool:
+    """True when every entry is finite (fast path: a finite sum; exact either way)."""
+    return math.isfinite(arr.sum()) or bool(np.isfinite(arr).all())
 
 
 def _positive_real(value: object) -> bool:
