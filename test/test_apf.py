@@ -403,3 +403,41 @@ def test_other_bad_arguments():
         path_clearance(np.array([[0.0, 0.0], [np.nan, 1.0]]), [], [])
     with pytest.raises(ValueError, match='points must have shape'):
         plan_legs(np.zeros((1, 2)), [], [])
+
+
+@pytest.mark.parametrize('cfg', [ApfConfig(goal_scaled_repulsion=False), ApfConfig(),
+                                 ApfConfig(goal_scaling_length=None)],
+                         ids=['paper field', 'saturated goal scaling', 'plain rho^n'])
+@pytest.mark.parametrize('dim', [2, 3])
+def test_descent_inner_loop_gradient_equals_the_total_gradient(cfg, dim):
+    # the descent uses a fused per-point gradient; it must be the field of total_gradient
+    rng = np.random.default_rng(11)
+    centers = 10.0 * rng.random((7, dim))
+    radii = 0.2 + 0.5 * rng.random(7)
+    goal = 10.0 * rng.random(dim)
+    checked = 0
+    for x in 10.0 * rng.random((400, dim)):
+        gaps = np.linalg.norm(centers - x, axis=1) - radii
+        if gaps.min() <= 0.0:
+            continue
+        grad, gap = apf._point_grad(x, goal, centers, radii, cfg, cfg.goal_scaled_repulsion)
+        np.testing.assert_allclose(grad, total_gradient(x, goal, centers, radii, cfg),
+                                   rtol=1e-12, atol=1e-12)
+        assert gap == pytest.approx(gaps.min(), abs=1e-12)
+        checked += 1
+    assert checked > 200
+
+
+@pytest.mark.parametrize('dim', [2, 3])
+def test_single_segment_clearance_agrees_with_the_path_clearance(dim):
+    rng = np.random.default_rng(12)
+    centers = 10.0 * rng.random((6, dim))
+    radii = 0.3 + 0.6 * rng.random(6)
+    verdicts = set()
+    for a, b in 10.0 * rng.random((500, 2, dim)):
+        clear = path_clearance(np.array([a, b]), centers, radii) > 0.0
+        assert apf._segment_clear(a, b, centers, radii) == clear
+        verdicts.add(clear)
+    assert verdicts == {True, False}
+    assert apf._segment_clear(centers[0] + radii[0] + 0.1, centers[0] + radii[0] + 0.1,
+                              centers[:1], radii[:1])  # a point segment outside the sphere
