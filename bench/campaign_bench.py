@@ -125,6 +125,28 @@ def run_campaign(tasks: list[CampaignTask], executor: str = 'process', workers: 
     return sorted(records, key=lambda r: r['index'])
 
 
+# ---------------------------------------------------------------- machine state
+
+def cpu_ticks() -> list[int] | None:
+    """The aggregate CPU tick counters of ``/proc/stat`` (Linux); None where there are none."""
+    try:
+        with open('/proc/stat', encoding='ascii') as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    if not fields or fields[0] != 'cpu' or len(fields) < 9:
+        return None
+    return [int(v) for v in fields[1:9]]  # user nice system idle iowait irq softirq steal
+
+
+def steal_fraction(before: list[int] | None, after: list[int] | None) -> float | None:
+    """Share of the CPU time the hypervisor gave to other guests between two readings."""
+    if before is None or after is None:
+        return None
+    total = sum(after) - sum(before)
+    return (after[7] - before[7]) / total if total > 0 else None
+
+
 # ---------------------------------------------------------------- aggregation
 
 def stats(values: Iterable[float]) -> dict:
@@ -260,13 +282,18 @@ def _f(value, digits: int = 3) -> str:
     return str(value)
 
 
+def _steal_note(steal: float | None) -> str:
+    return '' if steal is None else f' ({100 * steal:.0f} % of the CPU time stolen by the host)'
+
+
 def format_tables(result: dict) -> str:
     """Markdown tables of the campaign (methods, criterion, planners, orderings)."""
     lines = [f'Campaign: {result["worlds"]} worlds, seed {result["seed"]}, '
              f'{result["generator"]["n_targets"]} targets + '
              f'{result["generator"]["n_obstacles"]} spheres per world, '
              f'{result["executor"]} executor x {result["workers"]}, '
-             f'{result["wall_time_s"]:.0f} s wall', '',
+             f'{result["wall_time_s"]:.0f} s wall'
+             + _steal_note(result['machine'].get('cpu_steal_fraction')), '',
              '| method | success | collisions | delta-v median / p95 (m/s) | '
              'delta-v / bound (median) | mission time median / p95 (s) | '
              'compute per mission median / p95 (s) |',
@@ -342,10 +369,11 @@ def main(argv: list[str] | None = None) -> int:
     gen = GeneratorConfig(n_targets=args.targets, n_obstacles=args.obstacles)
     tasks = [CampaignTask(args.seed, i, gen, params, fly_orderings=not args.no_orderings)
              for i in range(args.worlds)]
-    wall0, cpu0 = time.perf_counter(), time.process_time()
+    wall0, cpu0, ticks0 = time.perf_counter(), time.process_time(), cpu_ticks()
     records = run_campaign(tasks, args.executor, args.workers, args.dask_address,
                            progress=not args.no_progress)
     wall = time.perf_counter() - wall0
+    steal = steal_fraction(ticks0, cpu_ticks())
     study = tour_length_study(args.seed, args.tour_sets) if args.tour_sets > 0 else {}
     result = {
         'worlds': args.worlds,
@@ -360,7 +388,8 @@ def main(argv: list[str] | None = None) -> int:
         **aggregate(records),
         'tour_length_study': study,
         'machine': {'python': sys.version.split()[0], 'platform': platform.platform(),
-                    'cpus': os.cpu_count()},
+                    'cpus': os.cpu_count(),
+                    'cpu_steal_fraction': steal},  # of the campaign's wall time, VM hosts
         'date': datetime.datetime.now().isoformat(timespec='seconds'),
     }
     out = Path(args.out)
