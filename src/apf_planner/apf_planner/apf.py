@@ -515,7 +515,7 @@ def _descend(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np
         if length > limit:
             step *= limit / length
         x_new = x + step  # a new array: the points list never aliases a mutated one
-        if not math.isfinite(float(x_new.sum())):
+        if not (math.isfinite(float(x_new.sum())) or np.isfinite(x_new).all()):
             return points, 'diverged', k
         points.append(x_new)
         if not safe and obstacles and not _segment_clear(x, x_new, centers, radii):
