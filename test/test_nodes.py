@@ -200,8 +200,8 @@ def test_nmpc_tracks_the_last_path_when_the_planner_goes_silent():
 
 
 def test_nmpc_counts_and_reports_solves_longer_than_the_control_period():
-    # a 0.1 ms control period: every solve of this NMPC overruns it
-    nmpc = nmpc_node(**{'nmpc.dt': 1e-4, 'odom_timeout_s': 0.5})
+    # a 10 us control period: no solve (Python glue alone takes longer) fits in it
+    nmpc = nmpc_node(**{'nmpc.dt': 1e-5, 'odom_timeout_s': 0.5})
     h = Harness(nmpc)
     diagnostics = []
     h.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, diagnostics.append,
