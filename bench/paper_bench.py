@@ -222,6 +222,20 @@ def _new(size=FIELD_IN) -> tuple[Figure, object]:
     return fig, fig.add_subplot(1, 1, 1)
 
 
+def _legs_and_flight(world: World, order: list[int], flight, obstacles: bool, legs_label: str,
+                     flown_label: str, title: str, name: str, out_dir: Path) -> Path:
+    """One figure: a flight's planned legs (dashed) and its flown trajectory."""
+    fig, ax = _new()
+    _field(ax, world, obstacles=obstacles, labels=order)
+    for j, leg in enumerate(flight.legs):
+        ax.plot(leg[:, 0], leg[:, 1], '--', color='tab:orange', lw=1.0,
+                label=legs_label if j == 0 else None)
+    ax.plot(flight.x[:, 0], flight.x[:, 1], '-', color='tab:red', lw=1.8, label=flown_label)
+    ax.set_title(title)
+    ax.legend(loc='upper right', fontsize=8)
+    return _save(fig, name, out_dir)
+
+
 def draw_figures(world: World, params, order: list[int], flights: dict, measure,
                  plan, grid: GridAstar, out_dir: Path) -> list[Path]:
     """The counterparts of the paper's figures 1-8 (see the README for the captions)."""
@@ -292,18 +306,15 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
     paths.append(_save(fig, 'fig4_apf_trajectory.png', out_dir))
 
     # Fig. 5: APF-MPC trajectory (obstacles removed, as in the paper)
-    mpc = flights['apf_mpc']
-    fig, ax = _new()
-    _field(ax, world, obstacles=False, labels=order)
-    for j, leg in enumerate(mpc.legs):
-        ax.plot(leg[:, 0], leg[:, 1], '--', color='tab:orange', lw=1.0,
-                label='planned legs (plan_leg)' if j == 0 else None)
-    ax.plot(mpc.x[:, 0], mpc.x[:, 1], '-', color='tab:red', lw=1.8, label='APF-MPC (flown)')
-    ax.set_title('Fig. 5: integrated APF-MPC trajectory')
-    ax.legend(loc='upper right', fontsize=8)
-    paths.append(_save(fig, 'fig5_apf_mpc_trajectory.png', out_dir))
+    paths.append(_legs_and_flight(world, order, flights['apf_mpc'], False,
+                                  'planned legs (plan_leg)', 'APF-MPC (flown)',
+                                  'Fig. 5: integrated APF-MPC trajectory',
+                                  'fig5_apf_mpc_trajectory.png', out_dir))
 
     # Fig. 6: APF-MPC in the field, and its speed / acceleration against the thruster bound
+    mpc = flights['apf_mpc']
+    compared = (('APF-MPC', mpc, '-'), ('A* + NMPC', flights['astar'], '--'),
+                ('paper APF + PD', flights['apf'], ':'))
     fig = Figure(figsize=(13.0, 6.2))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 2, 1)
@@ -313,16 +324,14 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
     ax.set_title('APF-MPC among the obstacles')
     ax1 = fig.add_subplot(2, 2, 2)
     d = world.dim
-    for name, f, style in (('APF-MPC', mpc, '-'), ('A* + NMPC', flights['astar'], '--'),
-                           ('paper APF + PD', flights['apf'], ':')):
+    for name, f, style in compared:
         ax1.plot(f.t, np.linalg.norm(f.x[:, d:], axis=1), style, lw=1.3, label=name)
     ax1.axhline(params.v_cruise_mps, color='0.5', lw=0.8, ls='-.', label='v_cruise')
     ax1.set_ylabel('speed [m/s]')
     ax1.grid(True, alpha=0.5)
     ax1.legend(fontsize=8, loc='upper right')
     ax2 = fig.add_subplot(2, 2, 4, sharex=ax1)
-    for name, f, style in (('APF-MPC', mpc, '-'), ('A* + NMPC', flights['astar'], '--'),
-                           ('paper APF + PD', flights['apf'], ':')):
+    for name, f, style in compared:
         if len(f.cmd_t):
             ax2.plot(f.cmd_t, np.abs(f.cmd_u).max(axis=1), style, lw=1.0, label=name)
     ax2.axhline(params.a_max, color='k', lw=0.8, ls='-.', label='a_max per axis')
@@ -363,16 +372,10 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
     paths.append(_save(fig, 'fig7_astar_segment.png', out_dir))
 
     # Fig. 8: A* legs over the whole tour, flown by the NMPC
-    ast = flights['astar']
-    fig, ax = _new()
-    _field(ax, world, labels=order)
-    for j, leg in enumerate(ast.legs):
-        ax.plot(leg[:, 0], leg[:, 1], '--', color='tab:orange', lw=1.0,
-                label='A* legs (string-pulled)' if j == 0 else None)
-    ax.plot(ast.x[:, 0], ast.x[:, 1], '-', color='tab:red', lw=1.8, label='A* + NMPC (flown)')
-    ax.set_title('Fig. 8: grid A* over the whole tour, flown by the NMPC')
-    ax.legend(loc='upper right', fontsize=8)
-    paths.append(_save(fig, 'fig8_astar_full.png', out_dir))
+    paths.append(_legs_and_flight(world, order, flights['astar'], True,
+                                  'A* legs (string-pulled)', 'A* + NMPC (flown)',
+                                  'Fig. 8: grid A* over the whole tour, flown by the NMPC',
+                                  'fig8_astar_full.png', out_dir))
     return paths
 
 
