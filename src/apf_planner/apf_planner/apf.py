@@ -68,6 +68,7 @@ import math
 import networkx as nx
 import numpy as np
 
+from debris_core.checks import all_finite, is_finite_real, is_positive_real
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.geometry import path_clearance as _clearance
 from debris_core.geometry import segment_gaps as _segment_gaps
@@ -124,11 +125,11 @@ class ApfConfig:
         for name in ('step_size', 'influence_distance', 'goal_tolerance', 'max_step_length',
                      'stall_distance'):
             value = getattr(self, name)
-            if not _is_real(value) or not math.isfinite(value) or value <= 0.0:
+            if not is_positive_real(value):
                 raise ValueError(f'ApfConfig.{name} must be a finite number > 0, got {value!r}')
         for name in ('repulsion_gain', 'safety_margin', 'thin_distance'):
             value = getattr(self, name)
-            if not _is_real(value) or not math.isfinite(value) or value < 0.0:
+            if not is_finite_real(value) or value < 0.0:
                 raise ValueError(f'ApfConfig.{name} must be a finite number >= 0, got {value!r}')
         for name in ('max_steps', 'leg_max_steps', 'stall_window'):
             value = getattr(self, name)
@@ -139,11 +140,11 @@ class ApfConfig:
             if not isinstance(value, (bool, np.bool_)):
                 raise ValueError(f'ApfConfig.{name} must be a bool, got {value!r}')
         value = self.goal_scaling_exponent
-        if not _is_real(value) or not math.isfinite(value) or value <= 1.0:
+        if not is_finite_real(value) or value <= 1.0:
             raise ValueError(f'ApfConfig.goal_scaling_exponent must be a finite number > 1, '
                              f'got {value!r}')
         value = self.goal_scaling_length
-        if value is not None and (not _is_real(value) or not math.isfinite(value)
+        if value is not None and (not is_finite_real(value)
                                   or value <= 0.0):
             raise ValueError(f'ApfConfig.goal_scaling_length must be None or a finite number '
                              f'> 0 m, got {value!r}')
@@ -376,7 +377,7 @@ def path_clearance(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> 
 def path_is_clear(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
                   margin: float = 0.0) -> bool:
     """True if every segment of ``path`` keeps at least ``margin`` m from every sphere surface."""
-    if not _is_real(margin) or not math.isfinite(margin) or margin < 0.0:
+    if not is_finite_real(margin) or margin < 0.0:
         raise ValueError(f'margin must be a finite number >= 0 m, got {margin!r}')
     path, centers, radii = _check_path_args(path, centers, radii)
     return bool(_clearance(path, centers, radii) >= margin)
@@ -385,7 +386,7 @@ def path_is_clear(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
 def thin_path(path: np.ndarray, min_distance: float) -> np.ndarray:
     """Drop points closer than ``min_distance`` to the previously kept one; keep both ends."""
     path = _check_path(path)
-    if not _is_real(min_distance) or not math.isfinite(min_distance) or min_distance < 0.0:
+    if not is_finite_real(min_distance) or min_distance < 0.0:
         raise ValueError(f'min_distance must be a finite number >= 0 m, got {min_distance!r}')
     return _thin(path, min_distance)
 
@@ -515,7 +516,7 @@ def _descend(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np
         if length > limit:
             step *= limit / length
         x_new = x + step  # a new array: the points list never aliases a mutated one
-        if not (math.isfinite(float(x_new.sum())) or np.isfinite(x_new).all()):
+        if not all_finite(x_new):
             return points, 'diverged', k
         points.append(x_new)
         if not safe and obstacles and not _segment_clear(x, x_new, centers, radii):
@@ -715,10 +716,6 @@ def _segment_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
 
 # ---------------------------------------------------------------- internals: validation
 
-def _is_real(value: object) -> bool:
-    return not isinstance(value, (bool, np.bool_)) and isinstance(
-        value, (int, float, np.integer, np.floating))
-
 
 def _fmt(p: np.ndarray) -> str:
     return '[' + ', '.join(f'{v:.3f}' for v in p) + ']'
@@ -785,13 +782,13 @@ def _check_field_args(x, centers, radii, influence, goal, exponent, length=None)
     x = _as_points(x, 'x')
     dim = x.shape[-1]
     centers, radii = _check_obstacles(centers, radii, dim)
-    if not _is_real(influence) or not math.isfinite(influence) or influence <= 0.0:
+    if not is_positive_real(influence):
         raise ValueError(f'influence must be a finite number > 0 m, got {influence!r}')
     if goal is not None:
         goal = _as_point(goal, 'goal', dim)
-    if not _is_real(exponent) or not math.isfinite(exponent) or exponent <= 1.0:
+    if not is_finite_real(exponent) or exponent <= 1.0:
         raise ValueError(f'goal_exponent must be a finite number > 1, got {exponent!r}')
-    if length is not None and (not _is_real(length) or not math.isfinite(length)
+    if length is not None and (not is_finite_real(length)
                                or length <= 0.0):
         raise ValueError(f'goal_length must be None or a finite number > 0 m, got {length!r}')
     return x, centers, radii, goal

@@ -25,10 +25,10 @@ of a world file.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 
 import numpy as np
 
+from debris_core.checks import is_finite_real, is_positive_real
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.world import parse_world, World
 
@@ -79,13 +79,13 @@ class GeneratorConfig:
             raise ValueError(f'GeneratorConfig.dim must be one of {SUPPORTED_DIMS}, '
                              f'got {self.dim!r}')
         for name in ('field_size_m',):
-            if not _positive(getattr(self, name)):
+            if not is_positive_real(getattr(self, name)):
                 raise ValueError(f'GeneratorConfig.{name} must be a finite number > 0, '
                                  f'got {getattr(self, name)!r}')
         for name in ('min_target_separation_m', 'obstacle_gap_m', 'point_clearance_m',
                      'lateral_offset_m'):
             value = getattr(self, name)
-            if not _real(value) or not math.isfinite(value) or value < 0.0:
+            if not is_finite_real(value) or value < 0.0:
                 raise ValueError(f'GeneratorConfig.{name} must be a finite number >= 0, '
                                  f'got {value!r}')
         lo, hi = _pair(self.radius_range_m, 'radius_range_m')
@@ -99,7 +99,7 @@ class GeneratorConfig:
         if self.dock is not None:
             dock = self.dock
             if not isinstance(dock, (tuple, list)) or len(dock) != self.dim or not all(
-                    _real(v) and math.isfinite(v) for v in dock):
+                    is_finite_real(v) for v in dock):
                 raise ValueError(f'GeneratorConfig.dock must be None or {self.dim} finite '
                                  f'numbers, got {dock!r}')
 
@@ -214,18 +214,9 @@ def _lateral(direction: np.ndarray, rng: np.random.Generator) -> np.ndarray:
             return v / norm
 
 
-def _real(value: object) -> bool:
-    return not isinstance(value, (bool, np.bool_)) and isinstance(
-        value, (int, float, np.integer, np.floating))
-
-
-def _positive(value: object) -> bool:
-    return _real(value) and math.isfinite(value) and value > 0.0
-
-
 def _pair(value: object, name: str) -> tuple[float, float]:
     if not isinstance(value, (tuple, list)) or len(value) != 2 or not all(
-            _real(v) and math.isfinite(v) for v in value):
+            is_finite_real(v) for v in value):
         raise ValueError(f'GeneratorConfig.{name} must be two finite numbers, got {value!r}')
     return float(value[0]), float(value[1])
 

@@ -54,6 +54,7 @@ import networkx as nx
 import numpy as np
 
 from apf_planner.apf import path_is_clear, plan_paper
+from debris_core.checks import is_finite_real
 from debris_core.generator import GeneratorConfig, generate_world
 from debris_core.world import World
 from debris_mission.headless import (as_xyz, Flight, flight_metrics, fly_mission, LegPlan,
@@ -91,10 +92,10 @@ class GridConfig:
             raise ValueError(f'GridConfig.cells must be an integer >= 2, got {self.cells!r}')
         for name in ('margin_m', 'pad_m'):
             value = getattr(self, name)
-            if not _is_real(value) or not math.isfinite(value) or value < 0.0:
+            if not is_finite_real(value) or value < 0.0:
                 raise ValueError(f'GridConfig.{name} must be a finite number >= 0, '
                                  f'got {value!r}')
-        if not _is_real(self.connect_cells) or not math.isfinite(self.connect_cells) \
+        if not is_finite_real(self.connect_cells) \
                 or self.connect_cells < 1.0:
             raise ValueError(f'GridConfig.connect_cells must be a finite number >= 1, '
                              f'got {self.connect_cells!r}')
@@ -635,11 +636,6 @@ def _segments_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np
 
 def _fmt(p: np.ndarray) -> str:
     return '[' + ', '.join(f'{v:.3f}' for v in p) + ']'
-
-
-def _is_real(value: object) -> bool:
-    return not isinstance(value, (bool, np.bool_)) and isinstance(
-        value, (int, float, np.integer, np.floating))
 
 
 __all__ = [

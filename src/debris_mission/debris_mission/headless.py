@@ -32,7 +32,6 @@ No rclpy here: numpy in, numpy out. Frame ``map``, SI units.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import math
 from pathlib import Path
 import time
 from typing import Any, Callable, Protocol
@@ -42,6 +41,7 @@ import yaml
 
 from apf_planner.apf import ApfConfig, path_is_clear, plan_leg
 from chaser_sim.simulator import ChaserSimulator, NS_PER_S
+from debris_core.checks import is_positive_real, is_real
 from debris_core.dynamics import make_model, SUPPORTED_DIMS
 from debris_core.mission import (captured, goal_label, STATE_COMPLETE, STATE_EXECUTING,
                                  STATE_FAILED, STATE_WAITING)
@@ -93,13 +93,13 @@ class MissionParams:
         for name in ('capture_radius_m', 'capture_speed_mps', 'v_cruise_mps', 'a_ref_mps2',
                      'dt', 'a_max'):
             value = getattr(self, name)
-            if not _is_real(value) or not math.isfinite(value) or value <= 0.0:
+            if not is_positive_real(value):
                 raise ValueError(f'MissionParams.{name} must be a finite number > 0, '
                                  f'got {value!r}')
-        if not _is_real(self.max_sim_time_s) or not self.max_sim_time_s >= 0.0:
+        if not is_real(self.max_sim_time_s) or not self.max_sim_time_s >= 0.0:
             raise ValueError(f'MissionParams.max_sim_time_s must be >= 0 (0 = no limit), '
                              f'got {self.max_sim_time_s!r}')
-        if not _is_real(self.mean_motion_radps) or not self.mean_motion_radps >= 0.0:
+        if not is_real(self.mean_motion_radps) or not self.mean_motion_radps >= 0.0:
             raise ValueError(f'MissionParams.mean_motion_radps must be >= 0 (0 = not used), '
                              f'got {self.mean_motion_radps!r}')
         if not isinstance(self.model, str):
@@ -247,7 +247,7 @@ class PdTracker:
     def __init__(self, params: MissionParams, dim: int, kp: float = PD_KP,
                  kd: float = PD_KD) -> None:
         for name, value in (('kp', kp), ('kd', kd)):
-            if not _is_real(value) or not math.isfinite(value) or value <= 0.0:
+            if not is_positive_real(value):
                 raise ValueError(f'PdTracker {name} must be a finite number > 0, got {value!r}')
         self.params = params
         self.dim = dim
@@ -515,11 +515,6 @@ def as_xyz(points: np.ndarray) -> np.ndarray:
     out = np.zeros((len(pts), 3))
     out[:, :pts.shape[1]] = pts
     return out
-
-
-def _is_real(value: object) -> bool:
-    return not isinstance(value, (bool, np.bool_)) and isinstance(
-        value, (int, float, np.integer, np.floating))
 
 
 __all__ = [

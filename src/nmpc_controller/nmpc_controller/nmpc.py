@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, field
-import math
 import numbers
 import os
 import sys
@@ -58,6 +57,7 @@ from typing import Iterator
 import casadi as ca
 import numpy as np
 
+from debris_core.checks import all_finite, is_finite_real
 from debris_core.dynamics import SUPPORTED_DIMS, make_model
 
 SOLVERS = ('sqp_qpoases', 'sqp_hpipm', 'ipopt', 'fatrop')
@@ -299,8 +299,8 @@ class NmpcSolver:
             status = str(stats.get('return_status', 'unknown'))
             iterations = 1 if self._rti else int(stats.get('iter_count', 0) or 0)
             ok = code == 0 and bool(stats.get('success', False))
-        if ok and not (_all_finite(io['x']) and _all_finite(io['lam_x'])
-                       and _all_finite(io['lam_g'])):
+        if ok and not (all_finite(io['x']) and all_finite(io['lam_x'])
+                       and all_finite(io['lam_g'])):
             ok, status = False, f'{status} (non-finite solution)'
         self._warm = ok
 
@@ -490,7 +490,7 @@ class NmpcSolver:
             raise ValueError(f'obstacle_centers must have shape (M, {d}), got {c.shape}')
         if r.shape != (c.shape[0],):
             raise ValueError(f'obstacle_radii must have shape ({c.shape[0]},), got {r.shape}')
-        if not (_all_finite(c) and _all_finite(r)):
+        if not (all_finite(c) and all_finite(r)):
             raise ValueError('obstacle_centers and obstacle_radii must be finite')
         if r.min() < 0.0:
             raise ValueError('obstacle_radii must be >= 0')
@@ -569,23 +569,17 @@ def _violation(pos: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float
     return float(max(np.max(radii[None, :] - dist), 0.0))
 
 
-def _all_finite(arr: np.ndarray) -> bool:
-    """True when every entry is finite (fast path: a finite sum)."""
-    return math.isfinite(arr.sum()) or bool(np.isfinite(arr).all())
-
-
 def _checked(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != shape:
         raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
-    if not _all_finite(arr):
+    if not all_finite(arr):
         raise ValueError(f'{name} must be finite (no NaN or inf)')
     return arr
 
 
 def _check_real(name: str, value: object, positive: bool) -> None:
-    if (isinstance(value, bool) or not isinstance(value, numbers.Real)
-            or not math.isfinite(value)):
+    if not is_finite_real(value):
         raise ValueError(f'{name} must be a finite number, got {value!r}')
     if positive and value <= 0.0:
         raise ValueError(f'{name} must be > 0, got {value!r}')

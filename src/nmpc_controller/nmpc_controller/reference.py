@@ -21,6 +21,7 @@ import numbers
 
 import numpy as np
 
+from debris_core.checks import all_finite, is_positive_real
 from debris_core.dynamics import SUPPORTED_DIMS
 
 DEFAULT_WINDOW_M = 2.0  # m of arc ahead of the last progress searched by the projection
@@ -46,7 +47,7 @@ class PathReference:
         if not np.all(np.isfinite(pts)):
             raise ValueError('points must be finite (no NaN or inf)')
         for name, value in (('v_cruise', v_cruise), ('a_ref', a_ref), ('window_m', window_m)):
-            if not _positive_real(value):
+            if not is_positive_real(value):
                 raise ValueError(f'{name} must be a finite positive number, got {value!r}')
         keep = [0]
         for i in range(1, pts.shape[0]):
@@ -117,12 +118,12 @@ class PathReference:
             raise ValueError(f'n must be an integer >= 1, got {n!r}')
         if n < 1:
             raise ValueError(f'n must be an integer >= 1, got {n!r}')
-        if not (type(dt) is float and 0.0 < dt < math.inf) and not _positive_real(dt):
+        if not (type(dt) is float and 0.0 < dt < math.inf) and not is_positive_real(dt):
             raise ValueError(f'dt must be a finite positive number of seconds, got {dt!r}')
         s0 = self.project(position)
         if velocity is not None:
             vel = np.asarray(velocity, dtype=float)
-            if vel.shape != (self.dim,) or not _all_finite(vel):
+            if vel.shape != (self.dim,) or not all_finite(vel):
                 raise ValueError(f'velocity must be a finite array of shape ({self.dim},), '
                                  f'got shape {vel.shape}')
             v0 = max(0.0, float(vel @ self._tangent(s0)))
@@ -140,7 +141,7 @@ class PathReference:
 
     def _check_position(self, position: np.ndarray) -> np.ndarray:
         pos = np.asarray(position, dtype=float)
-        if pos.shape != (self.dim,) or not _all_finite(pos):
+        if pos.shape != (self.dim,) or not all_finite(pos):
             raise ValueError(f'position must be a finite array of shape ({self.dim},), '
                              f'got shape {pos.shape}')
         return pos
@@ -224,14 +225,3 @@ class PathReference:
             s_out.append(min(s, length))
             v_out.append(max(v, 0.0))
         return s_out, v_out
-
-
-def _all_finite(arr: np.ndarray) -> bool:
-    """True when every entry is finite (fast path: a finite sum; exact either way)."""
-    return math.isfinite(arr.sum()) or bool(np.isfinite(arr).all())
-
-
-def _positive_real(value: object) -> bool:
-    """True for a finite, strictly positive real number (not a bool)."""
-    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
-            and math.isfinite(value) and value > 0.0)
