@@ -43,7 +43,8 @@ from tqdm import tqdm  # noqa: E402
 from debris_core.generator import GeneratorConfig  # noqa: E402
 from debris_mission.baselines import (CampaignTask, campaign_world, METHODS,  # noqa: E402
                                       ORDERINGS)
-from debris_mission.headless import load_mission_params  # noqa: E402
+from debris_mission.headless import (load_mission_params, STATE_FAILED,  # noqa: E402
+                                     STATE_TIMEOUT)
 from debris_queue.ordering import polygon_order, tour_length, tsp_order  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -113,12 +114,13 @@ def run_campaign(tasks: list[CampaignTask], executor: str = 'process', workers: 
     else:
         stream = run_process(tasks, workers)
     records = []
+    ok = 0  # apf_mpc successes so far
     bar = tqdm(total=len(tasks), unit='world', disable=not progress, dynamic_ncols=True)
     try:
         for record in stream:
             records.append(record)
+            ok += bool(record['methods']['apf_mpc']['success'])
             bar.update(1)
-            ok = sum(r['methods']['apf_mpc']['success'] for r in records)
             bar.set_postfix_str(f'apf_mpc ok {ok}/{len(records)}')
     finally:
         bar.close()
@@ -168,9 +170,9 @@ def failure_kinds(summaries: list[dict]) -> dict:
             continue
         if s['collisions']:
             kind = 'collision'
-        elif s['state'] == 'FAILED':
+        elif s['state'] == STATE_FAILED:
             kind = 'planning failed'
-        elif s['state'] == 'TIMEOUT':
+        elif s['state'] == STATE_TIMEOUT:
             kind = 'timeout'
         else:
             kind = 'other'

@@ -21,6 +21,8 @@ from visualization_msgs.msg import MarkerArray
 from geometry_msgs.msg import PoseArray
 
 from apf_planner.apf import ApfConfig, path_is_clear, plan_leg
+from debris_core.checks import is_positive_real
+from debris_core.geometry import path_length
 from debris_core.mission import captured, goal_label
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
@@ -72,17 +74,16 @@ class PlannerNode(Node):
     def _validate(self) -> None:
         if self.dim not in (2, 3):
             raise ValueError(f'parameter dim: must be 2 or 3, got {self.dim}')
-        if not (np.isfinite(self.capture_radius) and self.capture_radius > 0.0):
-            raise ValueError('parameter capture_radius_m: must be a finite number > 0')
-        if not (np.isfinite(self.capture_speed) and self.capture_speed > 0.0):
-            raise ValueError('parameter capture_speed_mps: must be a finite number > 0')
+        for name, value in (('capture_radius_m', self.capture_radius),
+                            ('capture_speed_mps', self.capture_speed),
+                            ('max_position_m', self.max_position),
+                            ('max_speed_mps', self.max_speed)):
+            if not is_positive_real(value):
+                raise ValueError(f'parameter {name}: must be a finite number > 0, got {value!r}')
         if self.odom_reliability not in ('reliable', 'best_effort'):
             raise ValueError("parameter odom_reliability: must be 'reliable' or 'best_effort'")
         if self.min_status_subscribers < 0:
             raise ValueError('parameter min_status_subscribers: must be >= 0')
-        for name in ('max_position', 'max_speed'):
-            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
-                raise ValueError(f'parameter {name}: must be a finite number > 0')
 
     # -- subscriptions: convert and store ------------------------------------------------
     def _on_targets(self, msg: PoseArray) -> None:
@@ -178,7 +179,7 @@ class PlannerNode(Node):
         self.path_pub.publish(convert.path_msg(result.path, convert.time_msg_ns(stamp_ns),
                                                self.frame_id))
         self.state = contract.STATE_EXECUTING
-        length = float(np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum())
+        length = path_length(result.path)
         how = ' (local-minimum escape used)' if result.used_escape else ''
         self.get_logger().info(f'leg {self.leg} to {self._goal_label(self.leg)}: '
                                f'{len(result.path)} points, {length:.2f} m{how}')

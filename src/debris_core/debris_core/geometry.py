@@ -20,6 +20,14 @@ def segment_gaps(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
     return np.linalg.norm(closest - centers, axis=-1) - radii
 
 
+def path_length(points: np.ndarray) -> float:
+    """Return the length of the polyline through ``points`` (n, d), m."""
+    points = np.asarray(points, dtype=float)
+    if len(points) < 2:
+        return 0.0
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
 def path_clearance(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
     """Smallest distance (m) from any segment of ``path`` to any sphere surface (< 0: inside)."""
     if centers.shape[0] == 0:

@@ -56,12 +56,12 @@ import numpy as np
 from apf_planner.apf import path_is_clear, plan_paper
 from debris_core.checks import is_finite_real
 from debris_core.generator import GeneratorConfig, generate_world
+from debris_core.geometry import path_length, segment_gaps
 from debris_core.world import World
 from debris_mission.headless import (as_xyz, Flight, flight_metrics, fly_mission, LegPlan,
                                      mission_order, MissionParams, NmpcTracker, PdTracker,
-                                     STATE_COMPLETE)
-from debris_mission.metrics import (metrics_from_recording, path_length, Recording,
-                                    StatusSample)
+                                     STATE_COMPLETE, STATE_FAILED)
+from debris_mission.metrics import metrics_from_recording, Recording, StatusSample
 from debris_queue.ordering import (mission_sequence, obstacle_cost_matrix, tour_cost,
                                    tour_length)
 from nmpc_controller.nmpc import NmpcSolver
@@ -147,7 +147,6 @@ class GridAstar:
             graph.add_weighted_edges_from(
                 (int(u), int(v), weight) for u, v in zip(a[both], b[both]))
         self.graph = graph
-        self.shape = shape
 
     @property
     def free_cells(self) -> int:
@@ -249,13 +248,16 @@ def fly_apf_mpc(world: World, params: MissionParams, order: list[int] | None = N
 
 
 def fly_astar(world: World, params: MissionParams, order: list[int] | None = None,
-              grid: GridConfig | None = None, solver: NmpcSolver | None = None) -> Flight:
+              grid: GridConfig | GridAstar | None = None,
+              solver: NmpcSolver | None = None) -> Flight:
     """Grid A* legs (planned from the measured position) tracked by the mission's NMPC.
 
-    ``solver`` as in :func:`fly_apf_mpc`.
+    ``grid``: the grid's configuration, or a :class:`GridAstar` already built over this world
+    (reused). ``solver`` as in :func:`fly_apf_mpc`.
     """
     order = mission_order(world, params) if order is None else order
-    return fly_mission(world, params, order=order, planner=GridAstar(world, grid),
+    planner = grid if isinstance(grid, GridAstar) else GridAstar(world, grid)
+    return fly_mission(world, params, order=order, planner=planner,
                        tracker=NmpcTracker(params, world.dim, _reset(solver)))
 
 
@@ -362,7 +364,7 @@ def paper_apf_measure(world: World, params: MissionParams, order: list[int] | No
                              params.capture_radius_m)
     metrics = metrics_from_recording(rec, '<paper APF path>')
     times = [float(t) for t in plan.plan_time_s[:used]]
-    metrics['headless'] = {'state': STATE_COMPLETE if reached == n_legs else 'FAILED',
+    metrics['headless'] = {'state': STATE_COMPLETE if reached == n_legs else STATE_FAILED,
                            'reason': next((r for r in plan.reasons if r), ''),
                            'plan_time_per_leg_s': times,
                            'compute_time_per_leg_s': times,
@@ -378,7 +380,7 @@ def _sampled_recording(world: World, tour: np.ndarray, path: np.ndarray, dt: flo
     vel = np.zeros_like(path)
     vel[1:] = np.diff(path, axis=0) / dt
     acc = np.diff(vel, axis=0) / dt  # command k acts over [t_k, t_k+1]
-    state = STATE_COMPLETE if reached == n_legs else 'FAILED'
+    state = STATE_COMPLETE if reached == n_legs else STATE_FAILED
     values = {'state': state, 'leg': reached, 'legs_total': n_legs,
               'targets_visited': min(reached, n_legs - 1), 'targets_total': n_legs - 1,
               'capture_radius_m': float(capture), 'odom_stamp': int(round(t[-1] * NS_PER_S))}
@@ -455,7 +457,7 @@ def mission_lower_bound(flight: Flight, a_max_box: float) -> dict:
 # ---------------------------------------------------------------- one method, one world
 
 def method_metrics(method: str, world: World, params: MissionParams,
-                   order: list[int] | None = None, grid: GridConfig | None = None,
+                   order: list[int] | None = None, grid: GridConfig | GridAstar | None = None,
                    paper_plan: PaperPlan | None = None,
                    solver: NmpcSolver | None = None) -> tuple[dict, Flight]:
     """Fly ``method`` (one of :data:`METHODS`) and return (metrics dict, flight).
@@ -559,7 +561,7 @@ def campaign_world(task: CampaignTask) -> dict:
     flights: dict[tuple[int, ...], dict] = {}
     base = orders[params.ordering] if params.ordering in orders else poly
     for method in ('apf_mpc', 'astar', 'apf'):  # apf_mpc first: the fresh solver
-        metrics, _ = method_metrics(method, world, params, base, task.grid,
+        metrics, _ = method_metrics(method, world, params, base, grid,
                                     paper if base == poly else None, solver)
         methods[method] = _summary(metrics)
         if method == 'apf_mpc':
@@ -573,7 +575,7 @@ def campaign_world(task: CampaignTask) -> dict:
                  'planned_tour_length_m': tour_cost(cyc, cost)}
         key = tuple(order)
         if key not in flights and task.fly_orderings:
-            metrics, _ = method_metrics('apf_mpc', world, params, order, task.grid,
+            metrics, _ = method_metrics('apf_mpc', world, params, order,
                                         solver=solver)
             flights[key] = _summary(metrics)
         if key in flights:
@@ -621,17 +623,8 @@ def _segments_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np
                     margin: float) -> np.ndarray:
     """Whether each segment ``a``-``b[p]`` keeps ``margin`` from every sphere, shape (P,)."""
     b = np.atleast_2d(b)
-    if len(radii) == 0:
-        return np.ones(len(b), dtype=bool)
-    ab = b - a  # (P, dim)
-    ab2 = np.einsum('pd,pd->p', ab, ab)
-    ac = centers - a  # (S, dim)
-    t = np.where(ab2[:, None] > 0.0, (ab @ ac.T) / np.where(ab2 > 0.0, ab2, 1.0)[:, None],
-                 0.0)
-    t = np.clip(t, 0.0, 1.0)  # (P, S)
-    closest = a + t[..., None] * ab[:, None, :]
-    gap = np.linalg.norm(closest - centers, axis=-1) - radii
-    return np.all(gap >= margin, axis=1)
+    gaps = segment_gaps(np.broadcast_to(a, b.shape), b, centers, radii)  # (P, S), m
+    return np.all(gaps >= margin, axis=-1)
 
 
 def _fmt(p: np.ndarray) -> str:

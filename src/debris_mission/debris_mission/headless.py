@@ -46,7 +46,7 @@ from debris_core.dynamics import make_model, SUPPORTED_DIMS
 from debris_core.mission import (captured, goal_label, STATE_COMPLETE, STATE_EXECUTING,
                                  STATE_FAILED, STATE_WAITING)
 from debris_core.world import World
-from debris_mission.metrics import Recording, StatusSample, metrics_from_recording
+from debris_mission.metrics import median_p99, metrics_from_recording, Recording, StatusSample
 from debris_queue.ordering import mission_sequence
 from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
 from nmpc_controller.reference import PathReference
@@ -296,8 +296,6 @@ class Flight:
     """Sample index of each planning call (parallel to leg_plan_s)."""
     leg_used_escape: list[bool]
     """Whether each leg needed the planner's escape."""
-    leg_start_idx: list[int]
-    """Sample index at which each planned leg started."""
     capture_idx: list[int]
     """Sample index of each capture (target visited, or the dock at the end)."""
     ctrl_s: np.ndarray
@@ -373,7 +371,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
 
     ts, xs, odom_wall = [], [], []
     cmd_t, cmd_u, cmd_wall, ctrl_s, ctrl_status = [], [], [], [], []
-    legs, leg_plan_s, plan_idx, leg_escape, leg_start, capture_idx = [], [], [], [], [], []
+    legs, leg_plan_s, plan_idx, leg_escape, capture_idx = [], [], [], [], []
     leg, active, state, reason = 0, False, STATE_WAITING, ''
     u_prev = np.zeros(dim)
     while True:
@@ -403,7 +401,6 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
             else:
                 legs.append(np.asarray(plan.path, dtype=float))
                 leg_escape.append(plan.used_escape)
-                leg_start.append(k)
                 tracker.new_leg(legs[-1])
                 active = True
                 state = STATE_EXECUTING
@@ -431,7 +428,6 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
         world=world, order=order, tour=tour, t=np.array(ts), x=np.array(xs),
         cmd_t=np.array(cmd_t), cmd_u=np.array(cmd_u).reshape(-1, dim), legs=legs,
         leg_plan_s=leg_plan_s, plan_idx=plan_idx, leg_used_escape=leg_escape,
-        leg_start_idx=leg_start,
         capture_idx=capture_idx, ctrl_s=np.array(ctrl_s), ctrl_status=ctrl_status,
         state=state, reason=reason, targets_visited=int(visited),
         odom_wall_ns=np.array(odom_wall, dtype=np.int64),
@@ -496,16 +492,9 @@ def flight_metrics(flight: Flight, capture_radius_m: float) -> dict:
         'plan_time_per_leg_s': [float(v) for v in flight.leg_plan_s],
         'compute_time_per_leg_s': per_leg,
         'compute_time_mission_s': flight.compute_s,
-        'control_step_ms': _stats_ms(flight.ctrl_s),
+        'control_step_ms': median_p99(np.asarray(flight.ctrl_s) * 1e3),
     }
     return metrics
-
-
-def _stats_ms(seconds: np.ndarray) -> dict[str, float | None]:
-    if len(seconds) == 0:
-        return {'median': None, 'p99': None}
-    ms = np.asarray(seconds) * 1e3
-    return {'median': float(np.median(ms)), 'p99': float(np.percentile(ms, 99.0))}
 
 
 def as_xyz(points: np.ndarray) -> np.ndarray:

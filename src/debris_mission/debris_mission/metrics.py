@@ -68,6 +68,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
+from debris_core.geometry import path_length
 from debris_core.mission import STATE_COMPLETE
 from debris_mission.bag import find_mcap_file
 
@@ -268,19 +269,12 @@ def _stamp_value_ns(values: Mapping[str, str], key: str) -> int | None:
         return None
 
 
-def _stats(samples: list[float]) -> dict[str, float | None]:
-    if not samples:
+def median_p99(samples: list[float]) -> dict[str, float | None]:
+    """Median and 99th percentile of ``samples`` (None for both when there are none)."""
+    if len(samples) == 0:
         return {'median': None, 'p99': None}
     a = np.asarray(samples, dtype=float)
     return {'median': float(np.median(a)), 'p99': float(np.percentile(a, PERCENTILE))}
-
-
-def path_length(points: np.ndarray) -> float:
-    """Return the length of the polyline through ``points`` (n, d), m."""
-    points = np.asarray(points, dtype=float)
-    if len(points) < 2:
-        return 0.0
-    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
 def total_curvature(points: np.ndarray, min_segment: float = CURVATURE_MIN_SEGMENT_M) -> float:
@@ -417,8 +411,8 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
         'path_length_m': length,
         'mission_time_s': mission_time,
         'wall_time_s': wall_time,
-        'nmpc_solve_ms': _stats(solve),
-        'nmpc_latency_ms': _stats(latency),
+        'nmpc_solve_ms': median_p99(solve),
+        'nmpc_latency_ms': median_p99(latency),
         'nmpc_steps': len(rec.nmpc),
         'nmpc_fallbacks': fallbacks,
         'nmpc_max_slack_m': max(slack) if slack else None,

@@ -44,6 +44,7 @@ import fast_tsp
 import numpy as np
 
 from apf_planner.apf import ApfConfig, plan_leg
+from debris_core.geometry import path_length
 
 ORDERING_METHODS = ('polygon', 'tsp', 'tsp_obstacle')
 TSP_EXACT_MAX_POINTS = 20  # fast-tsp solves up to this many points exactly (Held-Karp)
@@ -155,7 +156,7 @@ def obstacle_cost_matrix(points: np.ndarray, centers: np.ndarray, radii: np.ndar
             if results is not None:
                 results[(i, j)] = result
             if result.reached:
-                length = float(np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum())
+                length = path_length(result.path)
                 cost[i, j] = cost[j, i] = length
             else:
                 unreachable.append((i, j))

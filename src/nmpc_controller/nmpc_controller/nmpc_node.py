@@ -40,8 +40,9 @@ import numpy as np
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
+from debris_core.checks import is_positive_real
 from debris_core.dynamics import make_model
-from debris_core.geometry import path_clearance
+from debris_core.geometry import path_clearance, path_length
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
@@ -128,11 +129,13 @@ class NmpcNode(Node):
     def _validate(self) -> None:
         if self.dim not in (2, 3):
             raise ValueError(f'parameter dim: must be 2 or 3, got {self.dim}')
-        for name in ('v_cruise', 'a_ref', 'sync_timeout', 'odom_timeout', 'max_position',
-                     'max_speed'):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise ValueError(f'parameter {name}: must be a finite number > 0')
+        for name, value in (('v_cruise_mps', self.v_cruise), ('a_ref_mps2', self.a_ref),
+                            ('sync_timeout_s', self.sync_timeout),
+                            ('odom_timeout_s', self.odom_timeout),
+                            ('max_position_m', self.max_position),
+                            ('max_speed_mps', self.max_speed)):
+            if not is_positive_real(value):
+                raise ValueError(f'parameter {name}: must be a finite number > 0, got {value!r}')
         if self.odom_timeout <= self.config.dt:
             raise ValueError(f'parameter odom_timeout_s: must exceed the control period '
                              f'nmpc.dt = {self.config.dt} s (odometry arrives once per period), '
@@ -205,7 +208,7 @@ class NmpcNode(Node):
                                     f'{clearance:.3f} m); keeping the previous leg')
             return
         self.path = (stamp_ns, points)
-        length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+        length = path_length(points)
         self.get_logger().info(f'tracking the leg planned at t = {stamp_ns * 1e-9:.3f} s: '
                                f'{len(points)} points, {length:.2f} m')
         self.work_gc.trigger()

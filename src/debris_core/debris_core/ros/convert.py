@@ -20,8 +20,7 @@ OBSTACLE_NAMESPACE = 'obstacles'
 
 def time_msg(t_s: float) -> Time:
     """Return a ``builtin_interfaces/Time`` for ``t_s`` seconds (non-negative)."""
-    ns = int(round(t_s * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return time_msg_ns(int(round(t_s * 1e9)))
 
 
 def time_msg_ns(t_ns: int) -> Time:
