@@ -184,7 +184,7 @@ class NmpcNode(Node):
             self.get_logger().error(f'rejected path: {exc}')
             return
         self.path_candidate = (convert.time_ns(msg.header.stamp), points)
-        self._adopt_path()
+        self.work_gc.trigger()  # checked against the obstacles in the work step
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
         try:
@@ -193,7 +193,7 @@ class NmpcNode(Node):
             self.get_logger().error(f'rejected obstacles: {exc}')
             return
         self.obstacles_received = True
-        self._adopt_path()
+        self.work_gc.trigger()
 
     def _adopt_path(self) -> None:
         """Take the received path once it can be checked against the obstacles."""
@@ -211,7 +211,6 @@ class NmpcNode(Node):
         length = path_length(points)
         self.get_logger().info(f'tracking the leg planned at t = {stamp_ns * 1e-9:.3f} s: '
                                f'{len(points)} points, {length:.2f} m')
-        self.work_gc.trigger()
 
     def _on_mission_status(self, msg: DiagnosticArray) -> None:
         values = convert.diagnostic_values(msg, 'mission')
@@ -221,6 +220,7 @@ class NmpcNode(Node):
 
     # -- work ------------------------------------------------------------------------------
     def _control_step(self) -> None:
+        self._adopt_path()
         if self.odom is None or not self.pending:
             return
         stamp_ns, x, wall_in = self.odom
