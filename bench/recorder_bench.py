@@ -345,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    domain = 200 + os.getpid() % 30
+    domain = 81 + os.getpid() % 21  # within ROS's safe 0-101, apart from the tests' 1-80
     info = machine()
     rclpy.init(domain_id=domain)
     node = rclpy.create_node('recorder_bench')

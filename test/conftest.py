@@ -10,7 +10,10 @@ import rclpy
 REPO = Path(__file__).resolve().parents[1]
 DEADLINE_S = 30.0        # s, wall: generous bound for every wait (2 shared cores)
 POLL_S = 0.05            # s, wall
-DOMAIN_BASE, DOMAIN_SPAN = 100, 100
+# ROS domains 0-101 keep the DDS ports below Linux's ephemeral range (ROS 2 docs); the
+# environment default takes 1-40, the ros_domain fixture 41-80 (bench/recorder_bench 81-101).
+ENV_DOMAIN_BASE, ENV_DOMAIN_SPAN = 1, 40
+DOMAIN_BASE, DOMAIN_SPAN = 41, 40
 _DOMAINS = itertools.count()
 
 
@@ -21,7 +24,7 @@ def repo() -> Path:
 
 
 # Keep every test's DDS traffic on this machine and off other runs' domains.
-os.environ.setdefault('ROS_DOMAIN_ID', str(20 + os.getpid() % 150))
+os.environ.setdefault('ROS_DOMAIN_ID', str(ENV_DOMAIN_BASE + os.getpid() % ENV_DOMAIN_SPAN))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('MPLBACKEND', 'Agg')
 

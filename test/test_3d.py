@@ -2,7 +2,6 @@
 scenario's configuration and one short 3D Clohessy-Wiltshire mission through the graph."""
 import itertools
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,8 +15,8 @@ from debris_mission.launcher import main as mission_main
 from debris_queue.ordering import mission_sequence, ORDERING_METHODS, tour_length
 from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
 from nmpc_controller.reference import PathReference
+from conftest import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 LEO_WORLD = REPO / 'config' / 'leo_world.yaml'
 LEO_MISSION = REPO / 'config' / 'leo_mission.yaml'
 N_LEO = mean_motion_from_altitude(450e3)  # rad/s

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +16,8 @@ from debris_mission.baselines import (CampaignTask, campaign_world, delta_v_lowe
                                       GridAstar, GridConfig, method_metrics,
                                       mission_lower_bound, paper_apf_measure, paper_apf_plan)
 from debris_mission.headless import load_mission_params, PdTracker
+from conftest import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 SMALL_WORLD = parse_world({  # the world of test_graph.py
     'dock': [0.0, 0.0],
     'targets': [{'name': 'A', 'position': [2.5, 0.6]}, {'name': 'B', 'position': [1.0, 2.2]}],
@@ -173,6 +172,7 @@ def test_dask_executor_on_a_local_cluster_matches_direct_evaluation(params):
     assert _without_timing(via_dask) == _without_timing(direct)
     summary = bench.aggregate(via_dask)
     assert set(summary['methods']) == {'apf', 'astar', 'apf_mpc'}
-    assert 0.0 <= summary['methods']['apf_mpc']['success_rate'] <= 1.0
+    for method, v in summary['methods'].items():  # the aggregate counts the records
+        assert v['success_rate'] == sum(r['methods'][method]['success'] for r in direct) / 3
     assert summary['orderings']['tsp']['tour_length_over_tsp']['mean'] == pytest.approx(1.0)
     assert summary['orderings']['polygon']['tour_length_over_tsp']['min'] >= 1.0 - 1e-6

@@ -33,8 +33,8 @@ from debris_core.world import load_world
 from debris_mission import fc_standin
 from debris_mission.launcher import executable, main as mission_main, mission_params
 from debris_mission.metrics import compute_metrics, TopicNames
+from conftest import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 WORLD = REPO / 'config/default_world.yaml'
 FC_PARAMS = REPO / 'config/flight_computer.yaml'
 FC_ODOM, FC_CMD, FC_TRUTH = (fc_standin.FC_ODOM_TOPIC, fc_standin.FC_ACCEL_CMD_TOPIC,

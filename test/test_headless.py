@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,8 +15,8 @@ from debris_mission.headless import (flight_metrics, fly_mission, load_mission_p
 from debris_queue.ordering import mission_sequence
 from debris_mission.launcher import main as mission_main
 from debris_mission.metrics import held_delta_v, load_recording
+from conftest import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 SMALL_WORLD = {  # the world of test_graph.py
     'frame_id': 'map',
     'dock': [0.0, 0.0],

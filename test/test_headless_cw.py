@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,8 @@ from debris_core.dynamics import DiscreteModel, make_model
 from debris_core.world import parse_world
 from debris_mission.headless import (flight_metrics, fly_mission, load_mission_params,
                                      MissionParams, STATE_COMPLETE)
+from conftest import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 LEO_PARAMS = REPO / 'config' / 'leo_mission.yaml'
 SMALL_LEO_WORLD = {  # LVLH frame, m: two targets, one keep-out sphere head-on on dock - A
     'frame_id': 'lvlh',

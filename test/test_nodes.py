@@ -145,9 +145,11 @@ def test_nmpc_commands_within_bounds_never_nan_and_brakes_on_stale_odometry():
     nmpc = nmpc_node()
     h = Harness(nmpc)
     h.give_leg(nmpc)
-    for k in range(5):
+    for k in range(5):  # each sample answered by a command with its stamp (however slow)
         h.send_odom(0.1 * k, [0.0, -1.0, 0.3, 0.0])
-        assert h.spin_until(lambda: len(h.got['cmd']) == k + 1)
+        stamp = round(0.1 * k * 1e9)
+        assert h.spin_until(lambda: any(convert.time_ns(c.header.stamp) == stamp
+                                        for c in h.got['cmd']))
     u = np.array([convert.accel_from_msg(c, 2) for c in h.got['cmd']])
     assert np.all(np.isfinite(u)) and np.all(np.abs(u) <= 0.2 + 1e-9)
     # NaN odometry: rejected, no command answers it

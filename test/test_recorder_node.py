@@ -12,6 +12,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from std_msgs.msg import String
 
+from debris_core.ros import contract
 from debris_mission.bag import find_mcap_file, read_metadata
 from debris_mission.launcher import start_recorder
 from conftest import DEADLINE_S, wait_for
@@ -21,9 +22,6 @@ pytestmark = pytest.mark.usefixtures('ros_domain')
 N_ODOM = 50
 N_EXTRA = 7
 
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=N_ODOM,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
@@ -47,7 +45,7 @@ def test_recorder_captures_latched_and_discovered_topics_and_finalizes(
     proc = None
     try:
         # Latched BEFORE the recorder exists: it must still be recorded.
-        targets_pub = node.create_publisher(PoseArray, '/debris/targets', LATCHED_QOS)
+        targets_pub = node.create_publisher(PoseArray, '/debris/targets', contract.LATCHED_QOS)
         targets_pub.publish(targets_msg())
         proc, log = start_recorder(work=tmp_path, domain=ros_domain, params={
             'output_dir': str(bag_dir), 'discovery_period_s': 0.1, 'compression': 'lz4',

@@ -3,13 +3,9 @@
 (SIGTERM/SIGINT losing nothing is test_recorder_node.py's
 test_recorder_captures_latched_and_discovered_topics_and_finalizes: exact counts.)
 """
-import os
 from pathlib import Path
 import signal
 import struct
-import subprocess
-import sys
-import time
 
 from geometry_msgs.msg import Pose, PoseArray
 from mcap.reader import make_reader
@@ -26,8 +22,10 @@ from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
+from debris_core.ros import contract
 from debris_mission.bag import (BagWriter, BagWriterConfig, QosProfileRecord, find_mcap_file,
                                 read_metadata)
+from debris_mission.launcher import start_recorder
 from debris_mission.repair import main as repair_main, repair_bag
 from conftest import DEADLINE_S, wait_for
 
@@ -37,9 +35,6 @@ N_PUBLISHED = 123          # odometry messages published before the kill
 T0_NS = 1_700_000_000_000_000_000
 STORE = get_typestore(Stores.ROS2_JAZZY)
 LATCHED = QosProfileRecord(durability='transient_local', depth=1)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=N_PUBLISHED,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
@@ -186,23 +181,17 @@ def test_complete_bag_is_left_alone_and_errors_are_one_line(tmp_path, capsys):
 
 def test_sigkilled_recorder_is_repaired_up_to_the_last_complete_chunk(tmp_path, ros_domain):
     bag_dir = tmp_path / 'bag'
-    params = tmp_path / 'recorder.yaml'
-    params.write_text(yaml.safe_dump({'recorder': {'ros__parameters': {
-        'output_dir': str(bag_dir), 'chunk_size_bytes': CHUNK_BYTES, 'compression': 'lz4',
-        'discover_all_topics': False,
-        'topics': ['/debris/targets:geometry_msgs/msg/PoseArray',
-                   '/chaser/odom:nav_msgs/msg/Odometry']}}}))
-    log = tmp_path / 'recorder.log'
+    size = len(serialize_message(odom(0)))  # bytes of one odometry message
     node = rclpy.create_node('repair_test_publisher')
     proc = None
     try:
-        targets_pub = node.create_publisher(PoseArray, '/debris/targets', LATCHED_QOS)
+        targets_pub = node.create_publisher(PoseArray, '/debris/targets', contract.LATCHED_QOS)
         odom_pub = node.create_publisher(Odometry, '/chaser/odom', STREAM_QOS)
-        with open(log, 'wb') as out:
-            proc = subprocess.Popen(
-                [sys.executable, '-m', 'debris_mission.recorder_node', '--ros-args',
-                 '--params-file', str(params)], stdout=out, stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL, env=dict(os.environ, ROS_DOMAIN_ID=str(ros_domain)))
+        proc, log = start_recorder(work=tmp_path, domain=ros_domain, params={
+            'output_dir': str(bag_dir), 'chunk_size_bytes': CHUNK_BYTES, 'compression': 'lz4',
+            'discover_all_topics': False,
+            'topics': ['/debris/targets:geometry_msgs/msg/PoseArray',
+                       '/chaser/odom:nav_msgs/msg/Odometry']})
         for pub in (targets_pub, odom_pub):
             wait_for(lambda p=pub: p.get_subscription_count() >= 1 or proc.poll() is not None,
                      'the recorder to subscribe')
@@ -215,9 +204,15 @@ def test_sigkilled_recorder_is_repaired_up_to_the_last_complete_chunk(tmp_path, 
             published.append(msg.pose.pose.position.x)
         for pub in (targets_pub, odom_pub):   # the recorder has received every message
             assert pub.wait_for_all_acked(Duration(seconds=DEADLINE_S))
-        wait_for(lambda: find_mcap_file(bag_dir).stat().st_size > 6 * CHUNK_BYTES // 4,
-                 'chunks on disk')
-        time.sleep(0.5)   # let the recorder's executor write what it received
+        # every chunk but the open one is on disk (at most one chunk of messages in memory)
+
+        def on_disk() -> int:
+            try:
+                return complete_chunk_message_count(find_mcap_file(bag_dir))
+            except ValueError:  # no bag file yet
+                return 0
+        wait_for(lambda: on_disk() >= N_PUBLISHED + 1 - (CHUNK_BYTES // size + 1),
+                 'the complete chunks on disk')
         proc.send_signal(signal.SIGKILL)
         assert proc.wait(timeout=DEADLINE_S) == -signal.SIGKILL
     finally:
@@ -243,7 +238,6 @@ def test_sigkilled_recorder_is_repaired_up_to_the_last_complete_chunk(tmp_path, 
     assert [m.pose.pose.position.x for m in got['/chaser/odom']] == published[:n]
     assert len(got['/debris/targets']) == 1
     # what is missing fits in the one open chunk the kill lost
-    size = len(serialize_message(odom(0)))
     assert 0 <= (N_PUBLISHED - n) * size <= CHUNK_BYTES + size
     assert n >= N_PUBLISHED // 2
     meta = read_metadata(bag_dir)

@@ -8,7 +8,6 @@ the first one's must be within TIMING_ABS_S + TIMING_REL * expected of the expec
 (log-time offset / rate). The rate-10 case is chosen so that playing at rate 1, or without
 any timing (a burst), would fall outside it.
 """
-import itertools
 import os
 from pathlib import Path
 import subprocess
@@ -30,6 +29,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from debris_core.ros import contract
 from debris_mission.bag import BagWriter, QosProfileRecord
 from debris_mission.replay_node import main as replay_main, parse_options, ReplayNode, run
 
@@ -51,11 +51,7 @@ LATCHED = QosProfileRecord(history='unknown', depth=0, reliability='reliable',
 VOLATILE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STORE = get_typestore(Stores.ROS2_JAZZY)
-_DOMAINS = itertools.count()
 
 
 def ns(offset_s: float) -> int:
@@ -116,15 +112,6 @@ def bag(tmp_path_factory) -> Path:
         for t, topic, data in sorted(events):
             writer.write(topic, data, t)
     return path
-
-
-@pytest.fixture
-def ros_domain():
-    """rclpy on a domain of its own (from the pid), so parallel runs do not meet."""
-    domain = 50 + (os.getpid() + next(_DOMAINS)) % 50
-    rclpy.init(domain_id=domain)
-    yield domain
-    rclpy.try_shutdown()
 
 
 class Inbox:
@@ -201,7 +188,7 @@ def test_rate_one_replays_bytes_timing_qos_remap_and_exclude(bag, ros_domain):
     inbox = Inbox(node, {'/test/remapped': (String, VOLATILE_QOS),
                          '/test/chatter': (String, VOLATILE_QOS),
                          '/test/skip': (String, VOLATILE_QOS),
-                         '/test/latched': (String, LATCHED_QOS)})
+                         '/test/latched': (String, contract.LATCHED_QOS)})
     qos_seen = {}
 
     def done() -> bool:
@@ -233,7 +220,7 @@ def test_rate_ten_with_start_duration_and_clock(bag, ros_domain):
     start, duration, rate = 0.5, 1.0, 10.0
     node = rclpy.create_node('replay_test_rate10')
     inbox = Inbox(node, {'/test/chatter': (String, VOLATILE_QOS),
-                         '/test/latched': (String, LATCHED_QOS),
+                         '/test/latched': (String, contract.LATCHED_QOS),
                          '/clock': (Clock, VOLATILE_QOS)})
     window = [(i, t) for i, t in enumerate(OFFSETS_S) if start <= t <= start + duration]
     code = replay_in_process(node, [
@@ -264,7 +251,7 @@ def test_odom_only_records_the_new_controller_answers(bag, ros_domain, tmp_path)
 
     node.create_subscription(Odometry, '/chaser/odom', on_odom, VOLATILE_QOS)
     inbox = Inbox(node, {'/test/chatter': (String, VOLATILE_QOS),
-                         '/debris/obstacles': (MarkerArray, LATCHED_QOS)})
+                         '/debris/obstacles': (MarkerArray, contract.LATCHED_QOS)})
     out = tmp_path / 'regression'
     code, output = run_replay(node, ros_domain, [
         str(bag), '--odom-only', str(out), '--rate', '10', '--settle', '0.5'], lambda: True)
