@@ -34,7 +34,7 @@ constant between command arrivals.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, MISSING
+from dataclasses import dataclass, field
 import math
 import time
 
@@ -47,7 +47,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from debris_core.ros import contract, convert
-from debris_core.ros.params import reject_unknown_parameters
+from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
 
 NODE_NAME = 'fc_standin'
@@ -154,15 +154,8 @@ class FcStandinNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        values = {}
-        for f in fields(StandinConfig):
-            default = f.default_factory() if f.default is MISSING else f.default
-            values[f.name] = self.declare_parameter(f.name, default).value
+        self.cfg = declare_config(self, '', StandinConfig)
         reject_unknown_parameters(self)
-        try:
-            self.cfg = StandinConfig(**values)
-        except ValueError as exc:
-            raise ValueError(f'parameter {exc}') from None
         c = self.cfg
         self.x = np.array(list(c.initial_position) + list(c.initial_velocity), dtype=float)
         self.t = 0.0                          # s, stand-in time of self.x
@@ -211,8 +204,7 @@ class FcStandinNode(Node):
         """Return the message stamp of stand-in time ``t`` (own clock, or system time)."""
         if self.cfg.time_scale > 0.0:
             return convert.time_msg(t)
-        ns = self._system0_ns + int(round(t * NS_PER_S))
-        return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+        return convert.time_msg_ns(self._system0_ns + int(round(t * NS_PER_S)))
 
     def advance_to(self, t: float) -> None:
         """Integrate the plant to stand-in time ``t`` under the held (or timed-out) command."""

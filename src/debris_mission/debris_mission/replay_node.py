@@ -585,11 +585,7 @@ def main(argv: list[str] | None = None) -> int:
     spinner = None
     code = EXIT_OK
     try:
-        try:
-            node = ReplayNode(options, info)
-        except ValueError as exc:
-            print(f'{PROG}: error: {exc}', file=sys.stderr, flush=True)
-            return EXIT_ERROR
+        node = ReplayNode(options, info)  # a ValueError: the one-line error below
         executor.add_node(node)
         spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
         spinner.start()

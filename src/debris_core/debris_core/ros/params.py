@@ -17,7 +17,10 @@ T = TypeVar('T')
 
 
 def declare_config(node: Node, prefix: str, cls: Type[T]) -> T:
-    """Declare one parameter per field of dataclass ``cls`` under ``prefix`` and build it."""
+    """Declare one parameter per field of dataclass ``cls`` under ``prefix`` and build it.
+
+    An empty ``prefix`` declares the fields as top-level parameters (``name``, not ``.name``).
+    """
     values = {}
     for field in dataclasses.fields(cls):
         if not field.init:
@@ -32,11 +35,13 @@ def declare_config(node: Node, prefix: str, cls: Type[T]) -> T:
             continue  # no ROS parameter type for None or a mapping: not exposed, default kept
         if isinstance(default, tuple):
             default = list(default)
-        values[field.name] = node.declare_parameter(f'{prefix}.{field.name}', default).value
+        name = f'{prefix}.{field.name}' if prefix else field.name
+        values[field.name] = node.declare_parameter(name, default).value
     try:
         return cls(**values)
     except ValueError as exc:
-        raise ValueError(f'parameters {prefix}.*: {exc}') from None
+        raise ValueError(f'parameters {prefix}.*: {exc}' if prefix else f'parameter {exc}') \
+            from None
 
 
 def reject_unknown_parameters(node: Node) -> None:
