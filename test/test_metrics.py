@@ -16,9 +16,10 @@ from debris_mission.analyze import main as analyze_main
 from debris_mission.bag import BagWriter
 from debris_mission.metrics import (compute_metrics, format_table, held_delta_v,
                                     load_recording, metrics_from_recording, Recording,
-                                    smoothness, StatusSample, total_curvature)
-from debris_mission.plots import (clearance, plot_clearance, plot_solve_time,
-                                  plot_speed_accel, plot_trajectory)
+                                    sample_clearance, smoothness, StatusSample,
+                                    total_curvature)
+from debris_mission.plots import (plot_clearance, plot_solve_time, plot_speed_accel,
+                                  plot_trajectory)
 
 WALL0_NS = 1_700_000_000_000_000_000   # ns, log time of sim time 0
 WALL_RATE = 2.0                        # wall seconds per sim second in the synthetic runs
@@ -347,8 +348,8 @@ def test_clearance_is_the_distance_to_the_nearest_surface(line_bag):
     x = 0.5 * A * (np.arange(N) * DT) ** 2
     expected = np.minimum(np.hypot(x - SPHERE_IN[0][0], SPHERE_IN[0][1]) - SPHERE_IN[1],
                           np.hypot(x - SPHERE_FAR[0][0], SPHERE_FAR[0][1]) - SPHERE_FAR[1])
-    np.testing.assert_allclose(clearance(rec), expected, rtol=0, atol=1e-12)
-    assert clearance(Recording()).shape == (0,)
+    np.testing.assert_allclose(sample_clearance(rec), expected, rtol=0, atol=1e-12)
+    assert sample_clearance(Recording()).shape == (0,)
 
 
 def test_plots_of_an_empty_recording_say_so_instead_of_failing(tmp_path):

@@ -25,12 +25,11 @@ import json
 import math
 from pathlib import Path
 import sys
-from typing import Any, Mapping, Sequence
+from typing import Sequence
 
-from debris_mission.metrics import (format_table, format_value, load_recording,
-                                    metrics_from_recording, MISSION_ROWS, PAPER_ROWS,
-                                    TopicNames)
-from debris_mission.plots import (DEFAULT_A_MAX_MPS2, plot_clearance,
+from debris_mission.metrics import (format_comparison, format_table, load_recording,
+                                    metrics_from_recording, TopicNames)
+from debris_mission.plots import (bag_label, DEFAULT_A_MAX_MPS2, plot_clearance,
                                   plot_compare_trajectories, plot_solve_time,
                                   plot_speed_accel, plot_trajectory)
 
@@ -48,11 +47,6 @@ EXIT_ERROR = 2
 MIN_COMPARED = 2
 
 
-def _name(bag: Path) -> str:
-    """Short name of a bag: ``<run folder>/bag`` (the last two path parts)."""
-    return '/'.join(bag.resolve().parts[-2:])
-
-
 def analyze(bag_dir: str | Path, out_dir: str | Path | None = None,
             a_max: float = DEFAULT_A_MAX_MPS2,
             topics: TopicNames | None = None) -> tuple[dict, Path, Path]:
@@ -68,7 +62,7 @@ def analyze(bag_dir: str | Path, out_dir: str | Path | None = None,
     out.mkdir(parents=True, exist_ok=True)
     json_path = out / METRICS_FILE
     json_path.write_text(json.dumps(metrics, indent=2) + '\n', encoding='utf-8')
-    name = _name(bag)
+    name = bag_label(bag)
     png_path = plot_trajectory(rec, out / TRAJECTORY_FILE, title=f'Mission trajectory: {name}')
     plot_speed_accel(rec, out / SPEED_ACCEL_FILE, a_max=a_max,
                      title=f'Speed and acceleration: {name}')
@@ -79,31 +73,8 @@ def analyze(bag_dir: str | Path, out_dir: str | Path | None = None,
 
 def unique_labels(bags: Sequence[Path]) -> list[str]:
     """Short, distinct labels for bags: ``<run>/bag``, numbered when two are the same."""
-    names = [_name(b) for b in bags]
+    names = [bag_label(b) for b in bags]
     return [f'{i + 1}: {n}' if names.count(n) > 1 else n for i, n in enumerate(names)]
-
-
-def format_comparison(metrics: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> str:
-    """Return the metrics of several runs side by side (rows as in ``format_table``)."""
-    if len(metrics) != len(labels):
-        raise ValueError('give one label per metrics mapping')
-    lines = []
-    tables = (('mission', MISSION_ROWS, None), ('paper metrics', PAPER_ROWS, 'paper'))
-    for title, rows, section in tables:
-        sources = [m if section is None else m.get(section, {}) for m in metrics]
-        body = [(label, [format_value(src.get(key)) for src in sources], unit)
-                for key, label, unit in rows if any(key in src for src in sources)]
-        width = max([len(r[0]) for r in body] + [len(title)])
-        cols = [max([len(lab)] + [len(r[1][k]) for r in body]) for k, lab in enumerate(labels)]
-        header = '  '.join(f'{lab:>{w}}' for lab, w in zip(labels, cols))
-        lines.append(f'{title:<{width}}  ' + header + '  unit')
-        lines.append(f'{"-" * width}  ' + '  '.join('-' * w for w in cols) + '  ----')
-        for label, values, unit in body:
-            lines.append((f'{label:<{width}}  ' + '  '.join(f'{v:>{w}}' for v, w in
-                                                            zip(values, cols))
-                          + f'  {unit}').rstrip())
-        lines.append('')
-    return '\n'.join(lines).rstrip('\n')
 
 
 def compare(bags: Sequence[str | Path], out_dir: str | Path) -> tuple[list[dict], list[str],

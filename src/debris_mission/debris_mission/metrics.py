@@ -61,7 +61,7 @@ import dataclasses
 from dataclasses import dataclass, field
 import math
 import os
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -256,6 +256,19 @@ def _float(values: Mapping[str, str], key: str) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def status_values(samples: list[StatusSample], key: str) -> list[float]:
+    """The finite values of ``key`` in status samples (missing or bad values skipped)."""
+    return [v for v in (_float(s.values, key) for s in samples) if v is not None]
+
+
+def sample_clearance(rec: Recording) -> np.ndarray:
+    """Distance of each odometry sample to the nearest obstacle surface (N,), m."""
+    if len(rec.obstacle_radii) == 0 or len(rec.odom_p) == 0:
+        return np.zeros(0)
+    dist = np.linalg.norm(rec.odom_p[:, None, :] - rec.obstacle_centers[None], axis=2)
+    return np.min(dist - rec.obstacle_radii[None], axis=1)
+
+
 def _int(values: Mapping[str, str], key: str) -> int | None:
     v = _float(values, key)
     return int(round(v)) if v is not None else None
@@ -351,13 +364,9 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
     complete = next((s for s in rec.mission if s.values.get('state') == STATE_COMPLETE), None)
 
     # Obstacles: clearance of every sample to every sphere surface.
-    if len(rec.obstacle_radii):
-        dist = np.linalg.norm(rec.odom_p[:, None, :] - rec.obstacle_centers[None], axis=2)
-        clearance = dist - rec.obstacle_radii[None]
-        collisions = int(np.count_nonzero(np.any(clearance < 0.0, axis=1)))
-        min_clearance = float(np.min(clearance))
-    else:
-        collisions, min_clearance = 0, None
+    clearance = sample_clearance(rec)  # m, per sample
+    collisions = int(np.count_nonzero(clearance < 0.0))
+    min_clearance = float(np.min(clearance)) if len(clearance) else None
 
     targets_total = len(rec.targets) if rec.dock is not None else _int(final, 'targets_total')
     targets_total = targets_total or 0
@@ -389,9 +398,9 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
     delta_v = held_delta_v(flight.cmd_t, flight.cmd_a, float(flight.odom_t[-1]))
     length = path_length(flight.odom_p)
     along = along_track(flight)
-    solve = [v for v in (_float(s.values, 'solve_ms') for s in rec.nmpc) if v is not None]
-    latency = [v for v in (_float(s.values, 'latency_ms') for s in rec.nmpc) if v is not None]
-    slack = [v for v in (_float(s.values, 'max_slack_m') for s in rec.nmpc) if v is not None]
+    solve = status_values(rec.nmpc, 'solve_ms')
+    latency = status_values(rec.nmpc, 'latency_ms')
+    slack = status_values(rec.nmpc, 'max_slack_m')
     fallbacks = sum(1 for s in rec.nmpc
                     if str(s.values.get('fallback', '')).strip().lower() not in NO_FALLBACK)
     success = bool(targets_total > 0 and targets_visited >= targets_total and returned
@@ -478,16 +487,27 @@ def format_value(value: Any) -> str:
 
 def format_table(metrics: Mapping[str, Any]) -> str:
     """Return the metrics as a two-section plain-text table (mission, paper's eight)."""
+    return format_comparison([metrics], ['value'])
+
+
+def format_comparison(metrics: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> str:
+    """Return the metrics of several runs side by side, one column per run (``labels``)."""
+    if len(metrics) != len(labels):
+        raise ValueError('give one label per metrics mapping')
     lines = []
-    for title, rows, source in (('mission', MISSION_ROWS, metrics),
-                                ('paper metrics', PAPER_ROWS, metrics.get('paper', {}))):
-        body = [(label, format_value(source.get(key)), unit) for key, label, unit in rows
-                if key in source]
+    tables = (('mission', MISSION_ROWS, None), ('paper metrics', PAPER_ROWS, 'paper'))
+    for title, rows, section in tables:
+        sources = [m if section is None else m.get(section, {}) for m in metrics]
+        body = [(label, [format_value(src.get(key)) for src in sources], unit)
+                for key, label, unit in rows if any(key in src for src in sources)]
         width = max([len(r[0]) for r in body] + [len(title)])
-        vwidth = max([len(r[1]) for r in body] + [5])
-        lines.append(f'{title:<{width}}  {"value":>{vwidth}}  unit')
-        lines.append(f'{"-" * width}  {"-" * vwidth}  ----')
-        lines.extend(f'{label:<{width}}  {value:>{vwidth}}  {unit}'.rstrip()
-                     for label, value, unit in body)
+        cols = [max([len(lab)] + [len(r[1][k]) for r in body]) for k, lab in enumerate(labels)]
+        header = '  '.join(f'{lab:>{w}}' for lab, w in zip(labels, cols))
+        lines.append(f'{title:<{width}}  ' + header + '  unit')
+        lines.append(f'{"-" * width}  ' + '  '.join('-' * w for w in cols) + '  ----')
+        for label, values, unit in body:
+            lines.append((f'{label:<{width}}  ' + '  '.join(f'{v:>{w}}' for v, w in
+                                                            zip(values, cols))
+                          + f'  {unit}').rstrip())
         lines.append('')
     return '\n'.join(lines).rstrip('\n')

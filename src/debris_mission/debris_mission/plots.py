@@ -30,8 +30,8 @@ from matplotlib.patches import Circle
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 import numpy as np
 
-from debris_mission.metrics import (NMPC_STATUS_NAME, PERCENTILE, Recording, TopicNames,
-                                    load_recording)
+from debris_mission.metrics import (load_recording, NMPC_STATUS_NAME, PERCENTILE, Recording,
+                                    sample_clearance, status_values, TopicNames)
 
 DPI = 120
 FIGSIZE_2D_IN = (7.5, 7.0)      # inches
@@ -114,8 +114,8 @@ def _load(source: str | os.PathLike | Recording, topics: TopicNames | None) -> R
     return source if isinstance(source, Recording) else load_recording(source, topics)
 
 
-def _where(source: str | os.PathLike | Recording) -> str:
-    """Short name of a bag for titles: ``<run folder>/bag``."""
+def bag_label(source: str | os.PathLike | Recording) -> str:
+    """Short name of a bag for titles and tables: ``<run folder>/bag`` (last two parts)."""
     if isinstance(source, Recording):
         return 'recording'
     return '/'.join(Path(source).resolve().parts[-2:])
@@ -151,7 +151,7 @@ def plot_trajectory(bag_dir: str | os.PathLike | Recording, png_path: str | os.P
         _draw_projection(ax, rec, i, j)
         if len(projections) > 1:
             ax.set_title(f'{AXIS_NAMES[i]}-{AXIS_NAMES[j]} projection')
-    fig.suptitle(title if title is not None else f'Mission trajectory: {_where(bag_dir)}')
+    fig.suptitle(title if title is not None else f'Mission trajectory: {bag_label(bag_dir)}')
     return _save(fig, png_path)
 
 
@@ -200,27 +200,15 @@ def plot_speed_accel(source: str | os.PathLike | Recording, png_path: str | os.P
     ax_a.legend(loc='best', fontsize=9, ncol=2)
     for ax in (ax_v, ax_a):
         ax.grid(True, linewidth=0.4, alpha=0.6)
-    fig.suptitle(title if title is not None else f'Speed and acceleration: {_where(source)}')
+    fig.suptitle(title if title is not None else f'Speed and acceleration: {bag_label(source)}')
     return _save(fig, png_path)
-
-
-def _status_values(rec: Recording, key: str) -> np.ndarray:
-    values = []
-    for sample in rec.nmpc:
-        try:
-            v = float(sample.values[key])
-        except (KeyError, ValueError, TypeError):
-            continue
-        if np.isfinite(v):
-            values.append(v)
-    return np.asarray(values, dtype=float)
 
 
 def plot_solve_time(source: str | os.PathLike | Recording, png_path: str | os.PathLike,
                     topics: TopicNames | None = None, title: str | None = None) -> Path:
     """Histogram of the NMPC solve times (``solve_ms`` of /nmpc/status), log-spaced bins."""
     rec = _load(source, topics)
-    solve = _status_values(rec, 'solve_ms')
+    solve = np.asarray(status_values(rec.nmpc, 'solve_ms'))
     fig = _new_figure(FIGSIZE_ONE_IN)
     ax = fig.add_subplot(1, 1, 1)
     if len(solve):
@@ -245,23 +233,15 @@ def plot_solve_time(source: str | os.PathLike | Recording, png_path: str | os.Pa
     ax.set_xlabel('solve time per control step [ms] (log scale)')
     ax.set_ylabel('control steps')
     ax.grid(True, which='both', linewidth=0.4, alpha=0.5)
-    fig.suptitle(title if title is not None else f'NMPC solve time: {_where(source)}')
+    fig.suptitle(title if title is not None else f'NMPC solve time: {bag_label(source)}')
     return _save(fig, png_path)
-
-
-def clearance(rec: Recording) -> np.ndarray:
-    """Distance of each odometry sample to the nearest obstacle surface (N,), m."""
-    if len(rec.obstacle_radii) == 0 or len(rec.odom_p) == 0:
-        return np.zeros(0)
-    dist = np.linalg.norm(rec.odom_p[:, None, :] - rec.obstacle_centers[None], axis=2)
-    return np.min(dist - rec.obstacle_radii[None], axis=1)
 
 
 def plot_clearance(source: str | os.PathLike | Recording, png_path: str | os.PathLike,
                    topics: TopicNames | None = None, title: str | None = None) -> Path:
     """Clearance to the nearest obstacle surface against sim time (negative = inside)."""
     rec = _load(source, topics)
-    c = clearance(rec)
+    c = sample_clearance(rec)
     fig = _new_figure(FIGSIZE_ONE_IN)
     ax = fig.add_subplot(1, 1, 1)
     if len(c):
@@ -282,7 +262,7 @@ def plot_clearance(source: str | os.PathLike | Recording, png_path: str | os.Pat
     ax.set_ylabel('clearance [m]')
     ax.grid(True, linewidth=0.4, alpha=0.6)
     fig.suptitle(title if title is not None else
-                 f'Clearance to the nearest obstacle: {_where(source)}')
+                 f'Clearance to the nearest obstacle: {bag_label(source)}')
     return _save(fig, png_path)
 
 
