@@ -151,9 +151,6 @@ def run_scenarios(world_path: str | Path, params_path: str | Path) -> dict:
     for key, method, nmpc_model, label in SCENARIOS:
         params = scenario_params(base, nmpc_model)
         metrics, _ = method_metrics(method, world, params, order)
-        head = metrics['headless']
-        metrics['compute_time_per_leg_s'] = head['compute_time_per_leg_s']
-        metrics['compute_time_mission_s'] = head['compute_time_mission_s']
         record = {
             'label': label, 'world': _rel(world_path), 'params': _rel(params_path),
             'dim': world.dim, 'method': method,
@@ -393,23 +390,15 @@ def main(argv: list[str] | None = None) -> int:
     params = load_mission_params(args.params)
     order = mission_order(world, params)
     plan = paper_apf_plan(world, params, order)
+    measure = paper_apf_measure(world, params, order, plan=plan)
     methods, flights = {}, {}
     for name in ('apf_mpc', 'astar', 'apf'):
-        metrics, flight = method_metrics(name, world, params, order, paper_plan=plan)
-        head = metrics['headless']
-        metrics['compute_time_per_leg_s'] = head['compute_time_per_leg_s']
-        metrics['compute_time_mission_s'] = head['compute_time_mission_s']
-        methods[name], flights[name] = metrics, flight
-    measure = paper_apf_measure(world, params, order, plan=plan)
-    paper = dict(measure.metrics)
-    paper['compute_time_per_leg_s'] = paper['headless']['compute_time_per_leg_s']
-    paper['compute_time_mission_s'] = paper['headless']['compute_time_mission_s']
-    methods['apf']['paper_measure'] = paper
-    table_methods = dict(methods, apf_paper=paper)
+        methods[name], flights[name] = method_metrics(name, world, params, order,
+                                                      paper_plan=plan, paper_measure=measure)
+    table_methods = dict(methods, apf_paper=methods['apf']['paper_measure'])
     scenarios = run_scenarios(args.leo_world, args.leo_params)
     result = {
-        'world': str(Path(args.world).resolve().relative_to(REPO))
-        if Path(args.world).resolve().is_relative_to(REPO) else str(args.world),
+        'world': _rel(args.world),
         'order': [world.target_names[i] for i in order],
         'methods': {k: methods[k] for k in ('apf', 'astar', 'apf_mpc')},
         'delta_v_lower_bound_mps':

@@ -459,13 +459,16 @@ def mission_lower_bound(flight: Flight, a_max_box: float) -> dict:
 def method_metrics(method: str, world: World, params: MissionParams,
                    order: list[int] | None = None, grid: GridConfig | GridAstar | None = None,
                    paper_plan: PaperPlan | None = None,
-                   solver: NmpcSolver | None = None) -> tuple[dict, Flight]:
+                   solver: NmpcSolver | None = None,
+                   paper_measure: PaperMeasure | None = None) -> tuple[dict, Flight]:
     """Fly ``method`` (one of :data:`METHODS`) and return (metrics dict, flight).
 
     The metrics are ``flight_metrics`` (the keys of ``metrics.json``) plus
-    ``delta_v_lower_bound`` (:func:`mission_lower_bound`) and, for ``apf``, ``paper_measure``
-    (:func:`paper_apf_measure`'s metrics); ``paper_plan`` reuses a :func:`paper_apf_plan`,
-    ``solver`` an NmpcSolver (see :func:`fly_apf_mpc`).
+    ``delta_v_lower_bound`` (:func:`mission_lower_bound`), the compute times of ``headless``
+    at the top level (``compute_time_per_leg_s``, ``compute_time_mission_s``) and, for
+    ``apf``, ``paper_measure`` (:func:`paper_apf_measure`'s metrics, the same keys);
+    ``paper_plan`` reuses a :func:`paper_apf_plan`, ``paper_measure`` a
+    :func:`paper_apf_measure`, ``solver`` an NmpcSolver (see :func:`fly_apf_mpc`).
     """
     if method not in METHODS:
         raise ValueError(f'unknown method {method!r}; known: {list(METHODS)}')
@@ -477,11 +480,20 @@ def method_metrics(method: str, world: World, params: MissionParams,
     else:
         plan = paper_plan if paper_plan is not None else paper_apf_plan(world, params, order)
         flight = fly_paper_apf(world, params, order, plan)
-    metrics = flight_metrics(flight, params.capture_radius_m)
+    metrics = _with_compute_times(flight_metrics(flight, params.capture_radius_m))
     metrics['delta_v_lower_bound'] = mission_lower_bound(flight, params.a_max)
     if method == 'apf':
-        metrics['paper_measure'] = paper_apf_measure(world, params, order, plan=plan).metrics
+        measure = (paper_measure if paper_measure is not None
+                   else paper_apf_measure(world, params, order, plan=plan))
+        metrics['paper_measure'] = _with_compute_times(dict(measure.metrics))
     return metrics, flight
+
+
+def _with_compute_times(metrics: dict) -> dict:
+    """``metrics`` with the compute times of its ``headless`` entry at the top level."""
+    for key in ('compute_time_per_leg_s', 'compute_time_mission_s'):
+        metrics[key] = metrics['headless'][key]
+    return metrics
 
 
 # ---------------------------------------------------------------- one campaign world
