@@ -415,14 +415,7 @@ def _repulsion(x: np.ndarray, centers: np.ndarray, radii: np.ndarray, influence:
     if goal is not None:
         diff = x - goal
         rho = np.linalg.norm(diff, axis=-1)  # m, to the goal
-        rho_n = rho ** exponent
-        if length is None:  # Ge & Cui: rho^n
-            scale = rho_n
-            dfactor = np.ones_like(rho)
-        else:  # saturated: rho^n / (rho^n + L^n)
-            length_n = length ** exponent
-            scale = rho_n / (rho_n + length_n)
-            dfactor = length_n / (rho_n + length_n) ** 2
+        scale, dfactor = _goal_scaling(rho, exponent, length)
         if need_grad:
             # d rho^n / dx = n rho^(n-2) (x - goal); n > 1 so the limit at rho = 0 is 0
             rho_pow = np.where(rho > 0.0, rho, 1.0) ** (exponent - 2.0)
@@ -431,6 +424,19 @@ def _repulsion(x: np.ndarray, centers: np.ndarray, radii: np.ndarray, influence:
         u = scale * u
     u = np.where(np.any(inside, axis=-1), np.inf, u)
     return u, grad
+
+
+def _goal_scaling(rho, exponent: float, length: float | None):
+    """Ge & Cui's factor on the repulsion and d factor / d(rho^n), at distances ``rho`` (m).
+
+    ``length`` None: ``rho^n`` (derivative factor 1); else the saturated
+    ``rho^n / (rho^n + L^n)`` (derivative factor ``L^n / (rho^n + L^n)^2``). Floats or arrays.
+    """
+    rho_n = rho ** exponent
+    if length is None:  # Ge & Cui: rho^n
+        return rho_n, rho_n * 0.0 + 1.0
+    length_n = length ** exponent
+    return rho_n / (rho_n + length_n), length_n / (rho_n + length_n) ** 2
 
 
 def _total_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
@@ -471,13 +477,7 @@ def _point_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.
         diff = x - goal
         rho = math.sqrt(float(diff @ diff))  # m, to the goal
         u = 0.5 * float(bracket @ bracket)
-        rho_n = rho ** exponent
-        if length is None:  # Ge & Cui: rho^n
-            scale, dfactor = rho_n, 1.0
-        else:  # saturated: rho^n / (rho^n + L^n)
-            length_n = length ** exponent
-            scale = rho_n / (rho_n + length_n)
-            dfactor = length_n / (rho_n + length_n) ** 2
+        scale, dfactor = _goal_scaling(rho, exponent, length)
         dscale = exponent * rho ** (exponent - 2.0) * dfactor if rho > 0.0 else 0.0
         g_rep = scale * g_rep + (u * dscale) * diff
     return attraction + cfg.repulsion_gain * g_rep, gap
@@ -684,9 +684,9 @@ def _pairs_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
                  radii: np.ndarray) -> np.ndarray:
     """Whether each segment a[p]-b[p] (shape (P, dim)) clears every sphere, shape (P,).
 
-    Same test as :func:`_segment_gaps` in expanded form (squared distances, einsum), about
-    twice as fast for the graph's many node pairs; rounding is ~1e-13 m, far below the
-    RING_GAP_M of the nodes.
+    Same test as ``debris_core.geometry.segment_gaps`` in expanded form (squared distances,
+    einsum), about twice as fast for the graph's many node pairs; rounding is ~1e-13 m, far
+    below the RING_GAP_M of the nodes.
     """
     ab = b - a
     ab2 = np.einsum('pd,pd->p', ab, ab)
@@ -695,7 +695,7 @@ def _pairs_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
     ac_ab = np.einsum('pnd,pd->pn', ac, ab)
     t = np.clip(ac_ab * inv[:, None], 0.0, 1.0)
     d2 = np.einsum('pnd,pnd->pn', ac, ac) - 2.0 * t * ac_ab + t * t * ab2[:, None]
-    return np.all(d2 >= radii ** 2, axis=1)
+    return np.all(d2 > radii ** 2, axis=1)  # touching is not clear, as in _segment_clear
 
 
 def _segment_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
