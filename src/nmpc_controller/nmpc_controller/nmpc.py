@@ -190,6 +190,7 @@ class NmpcSolver:
         model = make_model(config.model, dim, config.mean_motion)
         if model.nx != 2 * dim or model.nu != dim:
             raise ValueError(f'model {config.model!r} must have state [p, v] and input a')
+        self.model = model  # the prediction model (continuous), also for dead reckoning
         self.a_d, self.b_d = model.discretize(config.dt)
         n = config.horizon
         self.nx = 2 * dim  # [p, v]
@@ -530,10 +531,15 @@ class NmpcSolver:
         self._plan_prev = None
         u_plan = np.zeros((n, d))
         x = x0.copy()
-        for k in range(n):  # brake towards rest: u = clip(-v / dt), m/s^2
-            u_plan[k] = np.clip(-x[d:] / cfg.dt, -cfg.a_max, cfg.a_max)
+        for k in range(n):
+            u_plan[k] = self.brake_command(x[d:])
             x = self.a_d @ x + self.b_d @ u_plan[k]
         return u_plan, FALLBACK_BRAKE
+
+    def brake_command(self, velocity: np.ndarray) -> np.ndarray:
+        """The braking law of the fallbacks: ``clip(-v / dt)`` in the box, m/s^2."""
+        return np.clip(-np.asarray(velocity, dtype=float) / self.config.dt, -self.config.a_max,
+                       self.config.a_max)
 
 
 @contextlib.contextmanager

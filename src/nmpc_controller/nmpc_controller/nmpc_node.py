@@ -41,7 +41,6 @@ from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
 from debris_core.checks import is_positive_real
-from debris_core.dynamics import make_model
 from debris_core.geometry import path_clearance, path_length
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
@@ -78,8 +77,6 @@ class NmpcNode(Node):
         reject_unknown_parameters(self)
         self._validate()
         self.solver = NmpcSolver(self.config, self.dim)
-        # stale odometry: the prediction model (CW in orbit), last command held
-        self.dead_reckoning = make_model(self.config.model, self.dim, self.config.mean_motion)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.odom: tuple[int, np.ndarray, float] | None = None  # stamp ns, state, wall s
@@ -331,12 +328,12 @@ class NmpcNode(Node):
         # dead reckon over the node time elapsed since the last propagation, last command held
         elapsed = (now_ns - self.stale_since_ns) * 1e-9
         if elapsed > 0.0:
-            a_d, b_d = self.dead_reckoning.discretize(elapsed)
+            a_d, b_d = self.solver.model.discretize(elapsed)  # prediction model (CW in orbit)
             self.stale_state = a_d @ self.stale_state + b_d @ self.u_prev
             self.stale_since_ns = now_ns
         v = self.stale_state[self.dim:]
         if np.linalg.norm(v) > STOPPED_SPEED_MPS:
-            u = np.clip(-v / self.config.dt, -self.config.a_max, self.config.a_max)
+            u = self.solver.brake_command(v)
         else:
             u = np.zeros(self.dim)
         self.u_prev = u
