@@ -9,7 +9,10 @@ abort a message take half-way (``RuntimeError`` from the middleware) and leaves 
 finish work. Here SIGINT and SIGTERM are blocked in every thread and taken by a helper thread
 (``sigwait``) that wakes the executor through a guard condition: the node stops between two
 callbacks while the context is still valid, ``on_exit`` runs, then rclpy shuts down. A
-second signal interrupts at once.
+second signal interrupts at once. A thread started before the signals were blocked (a BLAS
+thread pool started by importing NumPy, say) still receives them: for those, the same stop is
+also installed as the process's Python-level handler, so a signal never falls back to the
+default action (termination without finishing the work).
 """
 from __future__ import annotations
 
@@ -39,10 +42,12 @@ class SignalStop:
     def __init__(self) -> None:
         self.requested = False
         self._trigger: Callable[[], None] | None = None
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()  # re-entrant: the Python handler runs on the main thread
 
     def install(self) -> None:
         """Block the signals (inherited by threads created later) and start the waiter."""
+        for sig in self.SIGNALS:  # for threads that existed before the block (module doc)
+            signal.signal(sig, self._on_signal)
         signal.pthread_sigmask(signal.SIG_BLOCK, self.SIGNALS)
         threading.Thread(target=self._wait, name='signal-stop', daemon=True).start()
 
@@ -55,13 +60,20 @@ class SignalStop:
     def _wait(self) -> None:
         while True:
             signal.sigwait(self.SIGNALS)
-            with self._lock:
-                again, self.requested = self.requested, True
-                trigger = self._trigger
-            if again or trigger is None:
-                _thread.interrupt_main()
-            else:
-                trigger()
+            self._request()
+
+    def _on_signal(self, signum: int, frame: object) -> None:
+        self._request()
+
+    def _request(self) -> None:
+        """First signal: wake the executor to stop; a later one (or none attached): interrupt."""
+        with self._lock:
+            again, self.requested = self.requested, True
+            trigger = self._trigger
+        if again or trigger is None:
+            _thread.interrupt_main()
+        else:
+            trigger()
 
 
 def _raise_interrupt() -> None:
