@@ -28,13 +28,12 @@ import sys
 from typing import Sequence
 
 from debris_mission.metrics import (format_comparison, format_table, load_recording,
-                                    metrics_from_recording, TopicNames)
+                                    METRICS_FILE, metrics_from_recording, TopicNames)
 from debris_mission.plots import (bag_label, DEFAULT_A_MAX_MPS2, plot_clearance,
                                   plot_compare_trajectories, plot_solve_time,
                                   plot_speed_accel, plot_trajectory)
 
 PROG = 'analyze'
-METRICS_FILE = 'metrics.json'
 TRAJECTORY_FILE = 'trajectory.png'
 SPEED_ACCEL_FILE = 'speed_accel.png'
 SOLVE_TIME_FILE = 'solve_time.png'

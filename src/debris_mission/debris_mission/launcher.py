@@ -435,7 +435,7 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
 def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None = None,
            plot: bool = True, a_max: float | None = None) -> int:
     """Compute metrics (and the plots) from the recording; return the exit status."""
-    from debris_mission.metrics import compute_metrics, format_table
+    from debris_mission.metrics import compute_metrics, format_table, METRICS_FILE
 
     if not (bag_dir / 'metadata.yaml').exists():
         print(f'error: no finished recording in {bag_dir}: recorder said: '
@@ -443,15 +443,16 @@ def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None
         return EXIT_FAILED
     try:
         if plot:
-            from debris_mission.analyze import analyze  # matplotlib: slow to import
-            metrics, _, _ = analyze(bag_dir, run_dir, **({'a_max': a_max} if a_max else {}),
-                                    topics=topics)
-            written = 'metrics.json, trajectory.png, speed_accel.png, solve_time.png, ' \
-                      'clearance.png'
+            from debris_mission import analyze  # matplotlib: slow to import
+            metrics, _, _ = analyze.analyze(bag_dir, run_dir,
+                                            **({'a_max': a_max} if a_max else {}), topics=topics)
+            written = ', '.join([METRICS_FILE, analyze.TRAJECTORY_FILE,
+                                 analyze.SPEED_ACCEL_FILE, analyze.SOLVE_TIME_FILE,
+                                 analyze.CLEARANCE_FILE])
         else:
             metrics = compute_metrics(bag_dir, topics)
-            (run_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
-            written = 'metrics.json'
+            (run_dir / METRICS_FILE).write_text(json.dumps(metrics, indent=2) + '\n')
+            written = METRICS_FILE
     except ValueError as exc:  # e.g. no odometry on the (remapped) topic
         print(f'error: {exc}', file=sys.stderr)
         return EXIT_FAILED

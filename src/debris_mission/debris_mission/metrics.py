@@ -81,6 +81,7 @@ MARKER_ADD = 0           # visualization_msgs/Marker.ADD
 CURVATURE_MIN_SEGMENT_M = 1e-6   # m, shorter displacements carry no direction
 SPEED_EPS_MPS = 1e-9             # m/s, below this the velocity direction is undefined
 PERCENTILE = 99.0
+METRICS_FILE = 'metrics.json'  # written next to the bag by analyze and the launcher
 NO_FALLBACK = ('', 'false', '0', 'no', 'none')  # `fallback` values meaning the solver was used
 
 

@@ -40,6 +40,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
+from debris_core.ros import contract
 from debris_core.ros.runner import run_node
 from debris_mission.bag import (BagWriter, BagWriterConfig, COMPRESSIONS,
                                 DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES,
@@ -53,16 +54,7 @@ DRAIN_POLL_S = 0.05          # s, wall: no message for this long = nothing pendi
 STRING_ARRAY = Parameter.Type.STRING_ARRAY  # declared without a default: none excluded
 
 # The mission graph's topic contract (README): recorded from the start.
-DEFAULT_TOPICS = [
-    '/debris/targets:geometry_msgs/msg/PoseArray',
-    '/debris/obstacles:visualization_msgs/msg/MarkerArray',
-    '/planner/path:nav_msgs/msg/Path',
-    '/chaser/odom:nav_msgs/msg/Odometry',
-    '/chaser/accel_cmd:geometry_msgs/msg/AccelStamped',
-    '/mission/status:diagnostic_msgs/msg/DiagnosticArray',
-    '/nmpc/status:diagnostic_msgs/msg/DiagnosticArray',
-    '/clock:rosgraph_msgs/msg/Clock',
-]
+DEFAULT_TOPICS = [f'{topic}:{type_name}' for topic, type_name in contract.TOPIC_TYPES.items()]
 
 _UNSET = Duration(nanoseconds=0)  # RMW_DURATION_DEFAULT: deadline/lifespan/lease unspecified
 

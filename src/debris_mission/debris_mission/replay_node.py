@@ -72,8 +72,7 @@ ODOM_ONLY_LATCHED = (contract.TARGETS_TOPIC, contract.OBSTACLES_TOPIC, contract.
                      contract.MISSION_STATUS_TOPIC)
 ODOM_ONLY_RECORDED = (contract.ACCEL_CMD_TOPIC, contract.NMPC_STATUS_TOPIC)
 ODOM_ONLY_RECORDED_TYPES = {  # used when the controller has not advertised the topic yet
-    contract.ACCEL_CMD_TOPIC: 'geometry_msgs/msg/AccelStamped',
-    contract.NMPC_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray'}
+    topic: contract.TOPIC_TYPES[topic] for topic in ODOM_ONLY_RECORDED}
 
 
 def parse_remap(spec: str) -> tuple[str, str]:

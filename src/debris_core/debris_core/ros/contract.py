@@ -18,6 +18,19 @@ MISSION_STATUS_TOPIC = '/mission/status'  # diagnostic_msgs/DiagnosticArray
 NMPC_STATUS_TOPIC = '/nmpc/status'     # diagnostic_msgs/DiagnosticArray, one per control step
 CLOCK_TOPIC = '/clock'                 # rosgraph_msgs/Clock
 
+# The message type of every topic of the graph (the recorder's defaults, the replay's
+# controller outputs), as rosbag2 names them.
+TOPIC_TYPES = {
+    TARGETS_TOPIC: 'geometry_msgs/msg/PoseArray',
+    OBSTACLES_TOPIC: 'visualization_msgs/msg/MarkerArray',
+    PATH_TOPIC: 'nav_msgs/msg/Path',
+    ODOM_TOPIC: 'nav_msgs/msg/Odometry',
+    ACCEL_CMD_TOPIC: 'geometry_msgs/msg/AccelStamped',
+    MISSION_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+    NMPC_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+}
+
 # World description and plans: late joiners (a restarted node, the recorder) get the last one.
 LATCHED_QOS = QoSProfile(durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          reliability=ReliabilityPolicy.RELIABLE,
