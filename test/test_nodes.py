@@ -65,6 +65,11 @@ class Harness:
         self.obstacles.publish(convert.obstacle_markers_msg(CENTERS, RADII, ('X',), stamp,
                                                             'map', 2))
 
+    def give_world(self, planner):
+        """Publish the world; wait until ``planner`` has the tour and the obstacle."""
+        self.world()
+        assert self.spin_until(lambda: planner.tour is not None and len(planner.radii) == 1)
+
     def give_leg(self, nmpc, points=LEG):
         """Publish the world and a leg; wait until ``nmpc`` has both."""
         self.world()
@@ -94,8 +99,7 @@ def last_status(h):
 def test_planner_plans_clear_legs_and_advances_on_capture():
     planner = PlannerNode()
     h = Harness(planner)
-    h.world()
-    assert h.spin_until(lambda: planner.tour is not None and len(planner.radii) == 1)
+    h.give_world(planner)
     h.send_odom(0.0, [0.0, 0.0, 0.0, 0.0])
     assert h.spin_until(lambda: len(h.got['path']) == 1)
     leg0 = convert.points_from_path(h.got['path'][0], 2)
@@ -125,9 +129,8 @@ def test_planner_plans_clear_legs_and_advances_on_capture():
 def test_planner_reports_a_leg_it_cannot_plan():
     planner = PlannerNode()
     h = Harness(planner)
+    h.give_world(planner)
     # the chaser starts inside an obstacle's safety margin: no leg can be planned from there
-    h.world()
-    assert h.spin_until(lambda: planner.tour is not None and len(planner.radii) == 1)
     h.send_odom(0.0, [1.5, 0.55, 0.0, 0.0])
     assert h.spin_until(lambda: h.got['status'] and last_status(h)['state'] == 'FAILED')
     assert h.got['path'] == []
