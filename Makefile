@@ -5,13 +5,14 @@ PYTHON ?= python3
 VENV := .venv
 STAMP := $(VENV)/.requirements-installed
 BUILD_STAMP := install/.built
-SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' | sort)
+SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' | sort) \
+    $(wildcard config/*.yaml)
 ENV := source scripts/env.sh &&
 WORLD ?= config/default_world.yaml
 PARAMS ?= config/mission.yaml
 MISSION_ARGS ?=
 
-.PHONY: venv build mission test bench bench-nmpc bench-recorder bench-paper bench-campaign clean
+.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign clean
 
 venv: $(STAMP)
 $(STAMP): requirements.txt
@@ -27,10 +28,20 @@ $(BUILD_STAMP): $(STAMP) $(SOURCES)
 	touch $@
 
 mission: build
-	$(ENV) python -m debris_mission.launcher --world $(WORLD) --params $(PARAMS) $(MISSION_ARGS)
+	$(ENV) python -m debris_bringup.launcher --world $(WORLD) --params $(PARAMS) $(MISSION_ARGS)
 
+# The three levels of test/ (unit: the cores, node: one node in-process, system: processes).
 test: build
 	$(ENV) python -m pytest -q test
+
+test-unit: build
+	$(ENV) python -m pytest -q test/unit
+
+test-node: build
+	$(ENV) python -m pytest -q test/node
+
+test-system: build
+	$(ENV) python -m pytest -q test/system
 
 bench: bench-nmpc bench-recorder bench-paper bench-campaign
 

@@ -3,7 +3,7 @@
 Run as ``python bench/campaign_bench.py --worlds 500 --seed 1`` (``make bench-campaign``); this
 is a measurement, not a test. World ``i`` is ``debris_core.generator.generate_world(seed, i)``
 (targets uniform in the 10 m x 10 m field, spheres between them, no overlap). Each world is
-evaluated by ``debris_mission.baselines.campaign_world`` in the headless mission loop (the
+evaluated by ``debris_eval.baselines.campaign_world`` in the headless mission loop (the
 graph's cores without DDS): the integrated APF-MPC of the mission graph, grid A* flown by the
 same NMPC and the paper's APF flown by a PD tracker, all in the polygon order; the waypoint-
 to-waypoint planner rates (paper APF, plan_leg's descent alone, plan_leg complete, grid A*);
@@ -41,10 +41,10 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from debris_core.generator import GeneratorConfig  # noqa: E402
-from debris_mission.baselines import (CampaignTask, campaign_world, METHODS,  # noqa: E402
-                                      ORDERINGS)
-from debris_mission.headless import (load_mission_params, STATE_FAILED,  # noqa: E402
-                                     STATE_TIMEOUT)
+from debris_eval.baselines import (CampaignTask, campaign_world, METHODS,  # noqa: E402
+                                   ORDERINGS)
+from debris_eval.headless import (load_mission_params, STATE_FAILED,  # noqa: E402
+                                  STATE_TIMEOUT)
 from debris_queue.ordering import polygon_order, tour_length, tsp_order  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]

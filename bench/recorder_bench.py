@@ -1,7 +1,7 @@
 """Recorder load benchmark: published vs recorded messages and the recorder's memory.
 
 Run as ``python bench/recorder_bench.py [--duration 60]`` (``make bench-recorder``); this is a
-measurement, not a test. The real recorder (``python -m debris_mission.recorder_node``, the
+measurement, not a test. The real recorder (``python -m debris_bag.recorder_node``, the
 mission's settings: zstd chunks of 768 KiB, fsync after each chunk, the graph's topic list)
 runs as its own process; this process publishes into it, on a ROS domain of its own:
 
@@ -49,8 +49,8 @@ from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_core.ros import contract
-from debris_mission.bag import read_metadata
-from debris_mission.launcher import start_recorder
+from debris_bag.bag import read_metadata
+from debris_testing.processes import start_recorder
 
 RESULT_PATH = Path(__file__).resolve().parent / 'results' / 'recorder.json'
 BASE_RATE_HZ = 1000.0          # Hz, the odometry rate the issue asks for

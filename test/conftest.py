@@ -1,20 +1,36 @@
-"""Shared pytest fixtures and helpers: repository paths, private ROS domains, polling."""
+"""Shared pytest configuration of the three test levels (unit/, node/, system/).
+
+Every test is marked with its level (the folder it lives in), so ``pytest -m unit`` or
+``make test-unit`` runs one level. Helpers shared by the levels live in ``debris_testing``.
+"""
 import itertools
 import os
 from pathlib import Path
-import time
 
 import pytest
-import rclpy
+
+from debris_testing.fixtures import rclpy_context
 
 REPO = Path(__file__).resolve().parents[1]
-DEADLINE_S = 30.0        # s, wall: generous bound for every wait (2 shared cores)
-POLL_S = 0.05            # s, wall
+LEVELS = ('unit', 'node', 'system')
 # ROS domains 0-101 keep the DDS ports below Linux's ephemeral range (ROS 2 docs); the
 # environment default takes 1-40, the ros_domain fixture 41-80 (bench/recorder_bench 81-101).
 ENV_DOMAIN_BASE, ENV_DOMAIN_SPAN = 1, 40
 DOMAIN_BASE, DOMAIN_SPAN = 41, 40
 _DOMAINS = itertools.count()
+
+# Keep every test's DDS traffic on this machine and off other runs' domains.
+os.environ.setdefault('ROS_DOMAIN_ID', str(ENV_DOMAIN_BASE + os.getpid() % ENV_DOMAIN_SPAN))
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('MPLBACKEND', 'Agg')
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Mark each test with its level, the name of the folder below test/ it lives in."""
+    for item in items:
+        parts = Path(str(item.fspath)).resolve().relative_to(REPO / 'test').parts
+        if parts and parts[0] in LEVELS:
+            item.add_marker(getattr(pytest.mark, parts[0]))
 
 
 @pytest.fixture
@@ -23,25 +39,9 @@ def repo() -> Path:
     return REPO
 
 
-# Keep every test's DDS traffic on this machine and off other runs' domains.
-os.environ.setdefault('ROS_DOMAIN_ID', str(ENV_DOMAIN_BASE + os.getpid() % ENV_DOMAIN_SPAN))
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-os.environ.setdefault('MPLBACKEND', 'Agg')
-
-
 @pytest.fixture
 def ros_domain():
     """rclpy on a domain of its own (from the pid), for tests that start ROS processes."""
     domain = DOMAIN_BASE + (os.getpid() + next(_DOMAINS)) % DOMAIN_SPAN
-    rclpy.init(domain_id=domain)
-    yield domain
-    rclpy.try_shutdown()
-
-
-def wait_for(predicate, what: str, deadline_s: float = DEADLINE_S) -> None:
-    """Poll ``predicate`` until it holds; AssertionError naming ``what`` after the deadline."""
-    deadline = time.monotonic() + deadline_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f'timed out waiting for {what}')
-        time.sleep(POLL_S)
+    for _ in rclpy_context(domain):
+        yield domain

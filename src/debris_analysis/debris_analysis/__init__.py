@@ -1,0 +1,3 @@
+"""Mission analysis without ROS: recording loader, metrics, report tables, plots, analyze and
+regress.
+"""

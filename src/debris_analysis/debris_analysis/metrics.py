@@ -1,0 +1,514 @@
+r"""Mission metrics computed from a recording (a bag folder), never from in-memory state.
+
+The bag is read with the ``mcap`` reader and ``mcap_ros2``'s decoder, so any recording of the
+graph (this project's recorder or ``ros2 bag record -s mcap``) can be analysed. Times ``t``
+are sim time (``header.stamp``), wall times are MCAP log times (receive time). Positions,
+velocities and accelerations are 3-vectors in the map frame (z = 0 in 2D worlds).
+
+Odometry samples are the ``/chaser/odom`` messages with distinct ``header.stamp`` (a re-sent
+sample counts once); commands are the ``/chaser/accel_cmd`` messages with distinct stamps
+(the last one received for a stamp wins), command ``k`` being ``a_k`` at ``t_k``.
+
+| key | definition |
+|---|---|
+| `targets_total` | poses of the last `/debris/targets` minus the dock at both ends |
+| `targets_visited` | `targets_visited` of the last `/mission/status` |
+| `targets_reached_odom` | targets with an odometry sample within `capture_radius_m` (check) |
+| `final_state` | `state` of the last `/mission/status` |
+| `returned_to_dock` | final state `COMPLETE` and `dock_distance_m` <= `capture_radius_m` |
+| `dock_distance_m` | last odometry position to the dock (first pose of the targets), m |
+| `collisions` | odometry samples strictly inside any sphere of `/debris/obstacles` |
+| `min_clearance_m` | min over samples and spheres of \|p - c\| - r, m (negative inside) |
+| `delta_v_mps` | sum of \|a_k\| (t_{k+1} - t_k) up to COMPLETE (+), m/s |
+| `path_length_m` | sum of \|p_{i+1} - p_i\| over the odometry samples up to COMPLETE (+), m |
+| `mission_time_s` | sim time, first command to first `COMPLETE` status (*), s |
+| `wall_time_s` | log (receive) time between the same two messages, s |
+| `nmpc_solve_ms` | median and p99 of `solve_ms` of `/nmpc/status` (**) |
+| `nmpc_latency_ms` | median and p99 of `latency_ms` of `/nmpc/status` (**) |
+| `nmpc_steps` | number of `nmpc` statuses (control steps) |
+| `nmpc_fallbacks` | control steps whose `fallback` names a fallback (not '' / false) |
+| `nmpc_max_slack_m` | max of `max_slack_m` (keep-out constraint violation), m |
+| `legs_planned` | `/planner/path` messages (one per planned leg) |
+| `success` | all targets visited, returned to the dock and zero collisions |
+
+(+) the flight ends at the COMPLETE instant (the graph holds at the dock until it is
+stopped); without a COMPLETE status, at the last odometry sample. Collisions, clearance and
+the dock distance use every sample.
+(*) the COMPLETE status' `odom_stamp` value (integer ns), else its header stamp; a mission
+that never completes is timed to its last odometry sample. (**) p99: 99th percentile, linear
+interpolation between samples (numpy's default).
+
+The paper's eight metrics (section V, Table I), under `paper`:
+
+| key | definition |
+|---|---|
+| `path_length_m` | as `path_length_m`, m |
+| `fuel` | as `delta_v_mps` (fuel mass is proportional to delta-v for one thruster), m/s |
+| `smoothness` | sum of \|a_{k+1} - a_k\|^2 over consecutive commands (eq. 8 term), m^2/s^4 |
+| `total_time_s` | as `mission_time_s`, s |
+| `max_acceleration_mps2` | max over commands of max(0, a_k . v/\|v\|), m/s^2 (***) |
+| `max_deceleration_mps2` | max over commands of max(0, -a_k . v/\|v\|), m/s^2 (***) |
+| `waypoints` | number of odometry samples |
+| `total_curvature_rad` | sum of turning angles between consecutive displacements, rad (****) |
+
+(***) v: odometry velocity at t_k (the last sample at or before it); samples with v = 0 are
+skipped. (****) displacements shorter than `CURVATURE_MIN_SEGMENT_M` (1e-6 m) are dropped;
+the angle between segments d1, d2 is atan2(\|d1 x d2\|, d1 . d2).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+import math
+import os
+from typing import Any, Mapping, Sequence
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+
+from debris_core.geometry import path_length
+from debris_core.mission import STATE_COMPLETE
+from debris_bag.bag import find_mcap_file
+
+NS_PER_S = 1_000_000_000
+MISSION_STATUS_NAME = 'mission'
+NMPC_STATUS_NAME = 'nmpc'
+OBSTACLE_NAMESPACE = 'obstacles'
+MARKER_SPHERE = 2        # visualization_msgs/Marker.SPHERE
+MARKER_ADD = 0           # visualization_msgs/Marker.ADD
+CURVATURE_MIN_SEGMENT_M = 1e-6   # m, shorter displacements carry no direction
+SPEED_EPS_MPS = 1e-9             # m/s, below this the velocity direction is undefined
+PERCENTILE = 99.0
+METRICS_FILE = 'metrics.json'  # written next to the bag by analyze and the launcher
+NO_FALLBACK = ('', 'false', '0', 'no', 'none')  # `fallback` values meaning the solver was used
+
+
+@dataclass(frozen=True)
+class TopicNames:
+    """Topic names of a recording (defaults: the graph's topic contract)."""
+
+    targets: str = '/debris/targets'
+    """geometry_msgs/PoseArray, visiting order, dock first and last."""
+    obstacles: str = '/debris/obstacles'
+    """visualization_msgs/MarkerArray of SPHERE markers (scale = diameter)."""
+    path: str = '/planner/path'
+    """nav_msgs/Path, one message per planned leg."""
+    odom: str = '/chaser/odom'
+    """nav_msgs/Odometry of the chaser."""
+    accel_cmd: str = '/chaser/accel_cmd'
+    """geometry_msgs/AccelStamped commands, m/s^2."""
+    mission_status: str = '/mission/status'
+    """diagnostic_msgs/DiagnosticArray with the 'mission' status."""
+    nmpc_status: str = '/nmpc/status'
+    """diagnostic_msgs/DiagnosticArray with one 'nmpc' status per control step."""
+
+    def __post_init__(self) -> None:
+        """Every name must be absolute."""
+        for name in ('targets', 'obstacles', 'path', 'odom', 'accel_cmd', 'mission_status',
+                     'nmpc_status'):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not value.startswith('/'):
+                raise ValueError(f'{name} must be an absolute topic name, got {value!r}')
+
+
+@dataclass
+class StatusSample:
+    """One diagnostic status of the recording."""
+
+    t_s: float
+    """header.stamp of the message, s (sim time)."""
+    log_ns: int
+    """Receive (log) time, ns."""
+    values: dict[str, str]
+    """The status' key-values."""
+
+
+@dataclass
+class Recording:
+    """What a mission recording holds, as numpy arrays (m, s, map frame, 3 axes)."""
+
+    dock: np.ndarray | None = None
+    """Dock position (3,), the first pose of the last targets message; None if absent."""
+    targets: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """Targets (n, 3) in visiting order, without the dock."""
+    obstacle_centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """Sphere centres (m, 3)."""
+    obstacle_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Sphere radii (m,)."""
+    legs: list[np.ndarray] = field(default_factory=list)
+    """Every planned leg (k, 3), in the order received."""
+    odom_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Odometry stamps (N,), s, sorted, distinct."""
+    odom_p: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """Positions (N, 3), m."""
+    odom_v: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """Velocities (N, 3), m/s."""
+    odom_log_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """Log times of the odometry samples (N,), ns."""
+    cmd_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Command stamps (K,), s, sorted, distinct."""
+    cmd_a: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """Commanded accelerations (K, 3), m/s^2."""
+    cmd_log_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """Log times of the commands (K,), ns."""
+    mission: list[StatusSample] = field(default_factory=list)
+    """'mission' statuses in log-time order."""
+    nmpc: list[StatusSample] = field(default_factory=list)
+    """'nmpc' statuses in log-time order."""
+
+    @property
+    def dim(self) -> int:
+        """3 if anything has a non-zero z, else 2."""
+        arrays = [self.targets, self.obstacle_centers, self.odom_p] + self.legs
+        if self.dock is not None:
+            arrays.append(self.dock.reshape(1, 3))
+        return 3 if any(a.size and np.any(np.abs(a[:, 2]) > 0.0) for a in arrays) else 2
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * NS_PER_S + int(header.stamp.nanosec)
+
+
+def _xyz(v: Any) -> list[float]:
+    return [float(v.x), float(v.y), float(v.z)]
+
+
+def _status(msg: Any, name: str, log_ns: int) -> StatusSample | None:
+    for status in msg.status:
+        if status.name == name:
+            values = {kv.key: kv.value for kv in status.values}
+            return StatusSample(_stamp_ns(msg.header) / NS_PER_S, log_ns, values)
+    return None
+
+
+def _distinct_by_stamp(rows: list[tuple]) -> list[tuple]:
+    """Keep the last row (in log order) per stamp (row[0]), sorted by stamp."""
+    by_stamp = {}
+    for row in rows:
+        by_stamp[row[0]] = row
+    return [by_stamp[k] for k in sorted(by_stamp)]
+
+
+def load_recording(bag_dir: str | os.PathLike, topics: TopicNames | None = None) -> Recording:
+    """Decode the mission topics of a bag folder (or ``.mcap`` file) into a :class:`Recording`."""
+    topics = topics if topics is not None else TopicNames()
+    path = find_mcap_file(bag_dir)
+    wanted = [topics.targets, topics.obstacles, topics.path, topics.odom, topics.accel_cmd,
+              topics.mission_status, topics.nmpc_status]
+    rec = Recording()
+    odom_rows, cmd_rows = [], []
+    try:
+        with open(path, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for _, channel, message, msg in reader.iter_decoded_messages(
+                    topics=wanted, log_time_order=True):
+                topic, log_ns = channel.topic, int(message.log_time)
+                if topic == topics.odom:
+                    odom_rows.append((_stamp_ns(msg.header), _xyz(msg.pose.pose.position),
+                                      _xyz(msg.twist.twist.linear), log_ns))
+                elif topic == topics.accel_cmd:
+                    cmd_rows.append((_stamp_ns(msg.header), _xyz(msg.accel.linear), log_ns))
+                elif topic == topics.targets:
+                    poses = np.array([_xyz(p.position) for p in msg.poses]).reshape(-1, 3)
+                    rec.dock = poses[0].copy() if len(poses) else None
+                    rec.targets = poses[1:-1].copy() if len(poses) > 2 else np.zeros((0, 3))
+                elif topic == topics.obstacles:
+                    spheres = [m for m in msg.markers
+                               if m.type == MARKER_SPHERE and m.action == MARKER_ADD]
+                    rec.obstacle_centers = np.array(
+                        [_xyz(m.pose.position) for m in spheres]).reshape(-1, 3)
+                    rec.obstacle_radii = np.array([0.5 * float(m.scale.x) for m in spheres])
+                elif topic == topics.path:
+                    rec.legs.append(np.array(
+                        [_xyz(p.pose.position) for p in msg.poses]).reshape(-1, 3))
+                elif topic == topics.mission_status:
+                    sample = _status(msg, MISSION_STATUS_NAME, log_ns)
+                    if sample is not None:
+                        rec.mission.append(sample)
+                elif topic == topics.nmpc_status:
+                    sample = _status(msg, NMPC_STATUS_NAME, log_ns)
+                    if sample is not None:
+                        rec.nmpc.append(sample)
+    except OSError as exc:
+        raise ValueError(f'{path}: cannot read: {exc.strerror}') from None
+    except McapError as exc:  # damaged file, unknown schema, undecodable message
+        raise ValueError(f'{path}: cannot decode the recording: {exc}') from None
+    odom_rows = _distinct_by_stamp(odom_rows)
+    if odom_rows:
+        rec.odom_t = np.array([r[0] for r in odom_rows], dtype=float) / NS_PER_S
+        rec.odom_p = np.array([r[1] for r in odom_rows], dtype=float)
+        rec.odom_v = np.array([r[2] for r in odom_rows], dtype=float)
+        rec.odom_log_ns = np.array([r[3] for r in odom_rows], dtype=np.int64)
+    cmd_rows = _distinct_by_stamp(cmd_rows)
+    if cmd_rows:
+        rec.cmd_t = np.array([r[0] for r in cmd_rows], dtype=float) / NS_PER_S
+        rec.cmd_a = np.array([r[1] for r in cmd_rows], dtype=float)
+        rec.cmd_log_ns = np.array([r[2] for r in cmd_rows], dtype=np.int64)
+    return rec
+
+
+def _float(values: Mapping[str, str], key: str) -> float | None:
+    try:
+        v = float(values[key])
+    except (KeyError, ValueError, TypeError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def status_values(samples: list[StatusSample], key: str) -> list[float]:
+    """The finite values of ``key`` in status samples (missing or bad values skipped)."""
+    return [v for v in (_float(s.values, key) for s in samples) if v is not None]
+
+
+def sample_clearance(rec: Recording) -> np.ndarray:
+    """Distance of each odometry sample to the nearest obstacle surface (N,), m."""
+    if len(rec.obstacle_radii) == 0 or len(rec.odom_p) == 0:
+        return np.zeros(0)
+    dist = np.linalg.norm(rec.odom_p[:, None, :] - rec.obstacle_centers[None], axis=2)
+    return np.min(dist - rec.obstacle_radii[None], axis=1)
+
+
+def _int(values: Mapping[str, str], key: str) -> int | None:
+    v = _float(values, key)
+    return int(round(v)) if v is not None else None
+
+
+def _stamp_value_ns(values: Mapping[str, str], key: str) -> int | None:
+    """Parse a stamp key-value given in integer nanoseconds (e.g. ``odom_stamp``)."""
+    try:
+        return int(str(values[key]).strip())
+    except (KeyError, ValueError):
+        return None
+
+
+def median_p99(samples: list[float]) -> dict[str, float | None]:
+    """Median and 99th percentile of ``samples`` (None for both when there are none)."""
+    if len(samples) == 0:
+        return {'median': None, 'p99': None}
+    a = np.asarray(samples, dtype=float)
+    return {'median': float(np.median(a)), 'p99': float(np.percentile(a, PERCENTILE))}
+
+
+def total_curvature(points: np.ndarray, min_segment: float = CURVATURE_MIN_SEGMENT_M) -> float:
+    """Return the sum of turning angles (rad) between consecutive segments > ``min_segment``."""
+    d = np.diff(np.asarray(points, dtype=float), axis=0)
+    d = d[np.linalg.norm(d, axis=1) > min_segment] if len(d) else d
+    if len(d) < 2:
+        return 0.0
+    d3 = np.zeros((len(d), 3))
+    d3[:, :d.shape[1]] = d
+    cross = np.linalg.norm(np.cross(d3[:-1], d3[1:]), axis=1)
+    dot = np.sum(d3[:-1] * d3[1:], axis=1)
+    return float(np.sum(np.arctan2(cross, dot)))
+
+
+def held_delta_v(t: np.ndarray, a: np.ndarray, t_end: float) -> float:
+    """Return the integral of |a| dt, each command held to the next, the last to ``t_end``."""
+    t = np.asarray(t, dtype=float)
+    if len(t) == 0:
+        return 0.0
+    dt = np.diff(np.append(t, max(t_end, t[-1])))
+    return float(np.sum(np.linalg.norm(np.asarray(a, dtype=float), axis=1) * dt))
+
+
+def smoothness(a: np.ndarray) -> float:
+    """Return the sum of |a_{k+1} - a_k|^2 over consecutive commands (eq. 8 term)."""
+    a = np.asarray(a, dtype=float)
+    if len(a) < 2:
+        return 0.0
+    return float(np.sum(np.diff(a, axis=0) ** 2))
+
+
+def along_track(rec: Recording) -> np.ndarray:
+    """Return a_k . v/|v| per command, v the last odometry velocity at or before t_k."""
+    if len(rec.cmd_t) == 0 or len(rec.odom_t) == 0:
+        return np.zeros(0)
+    idx = np.searchsorted(rec.odom_t, rec.cmd_t, side='right') - 1
+    valid = idx >= 0
+    v = rec.odom_v[np.clip(idx, 0, None)]
+    speed = np.linalg.norm(v, axis=1)
+    valid &= speed > SPEED_EPS_MPS
+    return np.sum(rec.cmd_a[valid] * v[valid], axis=1) / speed[valid]
+
+
+def _window(rec: Recording, t_end: float) -> Recording:
+    """The odometry up to ``t_end`` (s) and the commands before it."""
+    k_odom = rec.odom_t <= t_end
+    k_cmd = rec.cmd_t < t_end
+    if not np.any(k_odom):
+        return rec
+    return dataclasses.replace(
+        rec, odom_t=rec.odom_t[k_odom], odom_p=rec.odom_p[k_odom], odom_v=rec.odom_v[k_odom],
+        odom_log_ns=rec.odom_log_ns[k_odom], cmd_t=rec.cmd_t[k_cmd], cmd_a=rec.cmd_a[k_cmd],
+        cmd_log_ns=rec.cmd_log_ns[k_cmd])
+
+
+def compute_metrics(bag_dir: str | os.PathLike, topics: TopicNames | None = None) -> dict:
+    """Return the mission metrics of a recording (see the module docstring for definitions)."""
+    return metrics_from_recording(load_recording(bag_dir, topics), str(bag_dir))
+
+
+def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
+    """Return the mission metrics of a decoded :class:`Recording` (or one filled in memory).
+
+    The one implementation behind :func:`compute_metrics`; the headless mission loop
+    (``debris_eval.headless``) fills a :class:`Recording` from its arrays and calls this,
+    so the graph and the headless runs are measured by the same code.
+    """
+    if len(rec.odom_t) == 0:
+        raise ValueError(f'{source}: the recording has no odometry')
+    final = rec.mission[-1].values if rec.mission else {}
+    final_state = final.get('state')
+    capture = _float(final, 'capture_radius_m')
+    complete = next((s for s in rec.mission if s.values.get('state') == STATE_COMPLETE), None)
+
+    # Obstacles: clearance of every sample to every sphere surface.
+    clearance = sample_clearance(rec)  # m, per sample
+    collisions = int(np.count_nonzero(clearance < 0.0))
+    min_clearance = float(np.min(clearance)) if len(clearance) else None
+
+    targets_total = len(rec.targets) if rec.dock is not None else _int(final, 'targets_total')
+    targets_total = targets_total or 0
+    targets_visited = _int(final, 'targets_visited') or 0
+    reached = None
+    if capture is not None and len(rec.targets):
+        d = np.linalg.norm(rec.odom_p[:, None, :] - rec.targets[None], axis=2)
+        reached = int(np.count_nonzero(np.min(d, axis=0) <= capture))
+    dock_distance = (float(np.linalg.norm(rec.odom_p[-1] - rec.dock))
+                     if rec.dock is not None else None)
+    returned = bool(final_state == STATE_COMPLETE and capture is not None
+                    and dock_distance is not None and dock_distance <= capture)
+
+    # Time: first command -> first COMPLETE status (else the last odometry sample).
+    t_start = float(rec.cmd_t[0]) if len(rec.cmd_t) else float(rec.odom_t[0])
+    log_start = int(rec.cmd_log_ns[0]) if len(rec.cmd_t) else int(rec.odom_log_ns[0])
+    if complete is not None:
+        stamp_ns = _stamp_value_ns(complete.values, 'odom_stamp')
+        t_end = stamp_ns / NS_PER_S if stamp_ns is not None else complete.t_s
+        log_end = complete.log_ns
+    else:
+        t_end, log_end = float(rec.odom_t[-1]), int(rec.odom_log_ns[-1])
+    mission_time = max(0.0, t_end - t_start)
+    wall_time = max(0, log_end - log_start) / NS_PER_S
+
+    # The flight: what happened up to COMPLETE (the graph holds at the dock until it is
+    # stopped, and that tail is no part of the mission); safety metrics use every sample.
+    flight = _window(rec, t_end) if complete is not None else rec
+    delta_v = held_delta_v(flight.cmd_t, flight.cmd_a, float(flight.odom_t[-1]))
+    length = path_length(flight.odom_p)
+    along = along_track(flight)
+    solve = status_values(rec.nmpc, 'solve_ms')
+    latency = status_values(rec.nmpc, 'latency_ms')
+    slack = status_values(rec.nmpc, 'max_slack_m')
+    fallbacks = sum(1 for s in rec.nmpc
+                    if str(s.values.get('fallback', '')).strip().lower() not in NO_FALLBACK)
+    success = bool(targets_total > 0 and targets_visited >= targets_total and returned
+                   and collisions == 0)
+    return {
+        'success': success,
+        'final_state': final_state,
+        'targets_total': int(targets_total),
+        'targets_visited': int(targets_visited),
+        'targets_reached_odom': reached,
+        'returned_to_dock': returned,
+        'dock_distance_m': dock_distance,
+        'capture_radius_m': capture,
+        'collisions': collisions,
+        'min_clearance_m': min_clearance,
+        'delta_v_mps': delta_v,
+        'path_length_m': length,
+        'mission_time_s': mission_time,
+        'wall_time_s': wall_time,
+        'nmpc_solve_ms': median_p99(solve),
+        'nmpc_latency_ms': median_p99(latency),
+        'nmpc_steps': len(rec.nmpc),
+        'nmpc_fallbacks': fallbacks,
+        'nmpc_max_slack_m': max(slack) if slack else None,
+        'legs_planned': len(rec.legs),
+        'legs_total': _int(final, 'legs_total'),
+        'odom_samples': int(len(rec.odom_t)),
+        'commands': int(len(rec.cmd_t)),
+        'paper': {
+            'path_length_m': length,
+            'fuel': delta_v,
+            'smoothness': smoothness(flight.cmd_a),
+            'total_time_s': mission_time,
+            'max_acceleration_mps2': float(max(0.0, np.max(along))) if len(along) else 0.0,
+            'max_deceleration_mps2': float(max(0.0, np.max(-along))) if len(along) else 0.0,
+            'waypoints': int(len(flight.odom_t)),
+            'total_curvature_rad': total_curvature(flight.odom_p),
+        },
+    }
+
+
+MISSION_ROWS = (  # (key, label, unit): the table of format_table
+    ('success', 'success', ''),
+    ('final_state', 'final state', ''),
+    ('targets_visited', 'targets visited', ''),
+    ('targets_total', 'targets total', ''),
+    ('returned_to_dock', 'returned to dock', ''),
+    ('dock_distance_m', 'distance to dock at end', 'm'),
+    ('collisions', 'collisions (samples inside)', ''),
+    ('min_clearance_m', 'min clearance', 'm'),
+    ('delta_v_mps', 'delta-v', 'm/s'),
+    ('path_length_m', 'path length', 'm'),
+    ('mission_time_s', 'mission time (sim)', 's'),
+    ('wall_time_s', 'wall time', 's'),
+    ('nmpc_solve_ms', 'NMPC solve median / p99', 'ms'),
+    ('nmpc_latency_ms', 'NMPC latency median / p99', 'ms'),
+    ('nmpc_fallbacks', 'NMPC fallbacks', ''),
+    ('legs_planned', 'legs planned', ''),
+)
+PAPER_ROWS = (
+    ('path_length_m', 'path length', 'm'),
+    ('fuel', 'fuel (delta-v)', 'm/s'),
+    ('smoothness', 'smoothness', 'm^2/s^4'),
+    ('total_time_s', 'total time', 's'),
+    ('max_acceleration_mps2', 'max acceleration', 'm/s^2'),
+    ('max_deceleration_mps2', 'max deceleration', 'm/s^2'),
+    ('waypoints', 'waypoints', ''),
+    ('total_curvature_rad', 'total curvature', 'rad'),
+)
+
+
+def format_value(value: Any) -> str:
+    """Format one metric for a table: '-' for None, yes/no, floats to 6 significant digits."""
+    if value is None:
+        return '-'
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    if isinstance(value, dict):
+        return ' / '.join(format_value(value.get(k)) for k in ('median', 'p99'))
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    return str(value)
+
+
+def format_table(metrics: Mapping[str, Any]) -> str:
+    """Return the metrics as a two-section plain-text table (mission, paper's eight)."""
+    return format_comparison([metrics], ['value'])
+
+
+def format_comparison(metrics: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> str:
+    """Return the metrics of several runs side by side, one column per run (``labels``)."""
+    if len(metrics) != len(labels):
+        raise ValueError('give one label per metrics mapping')
+    lines = []
+    tables = (('mission', MISSION_ROWS, None), ('paper metrics', PAPER_ROWS, 'paper'))
+    for title, rows, section in tables:
+        sources = [m if section is None else m.get(section, {}) for m in metrics]
+        body = [(label, [format_value(src.get(key)) for src in sources], unit)
+                for key, label, unit in rows if any(key in src for src in sources)]
+        width = max([len(r[0]) for r in body] + [len(title)])
+        cols = [max([len(lab)] + [len(r[1][k]) for r in body]) for k, lab in enumerate(labels)]
+        header = '  '.join(f'{lab:>{w}}' for lab, w in zip(labels, cols))
+        lines.append(f'{title:<{width}}  ' + header + '  unit')
+        lines.append(f'{"-" * width}  ' + '  '.join('-' * w for w in cols) + '  ----')
+        for label, values, unit in body:
+            lines.append((f'{label:<{width}}  ' + '  '.join(f'{v:>{w}}' for v, w in
+                                                            zip(values, cols))
+                          + f'  {unit}').rstrip())
+        lines.append('')
+    return '\n'.join(lines).rstrip('\n')

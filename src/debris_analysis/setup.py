@@ -1,0 +1,26 @@
+"""Build script of the ament_python package debris_analysis."""
+from setuptools import find_packages, setup
+
+PACKAGE_NAME = 'debris_analysis'
+
+setup(
+    name=PACKAGE_NAME,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
+        ('share/' + PACKAGE_NAME, ['package.xml', 'README.md']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Debris GNC maintainers',
+    maintainer_email='maintainers@debris-gnc.org',
+    description=('Mission analysis without ROS: recording loader, metrics, report tables, plots, '
+                 'analyze and regress.'),
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'analyze = debris_analysis.analyze:main',
+        ],
+    },
+)

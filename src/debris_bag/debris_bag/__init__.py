@@ -1,0 +1,3 @@
+"""rosbag2-compatible recording and playback: MCAP bag writer, recorder node, replay node,
+repair.
+"""

@@ -1,0 +1,316 @@
+"""Recorder node: every topic of the graph, serialized, into one rosbag2-compatible MCAP bag.
+
+Start it with ``ros2 run debris_bag recorder --ros-args -p output_dir:=runs/x/bag`` (or
+``python -m debris_bag.recorder_node --ros-args ...``). Parameters:
+
+* ``output_dir`` (string): the bag folder to create (must not exist or be empty); default
+  ``rosbag2_YYYY_MM_DD-HH_MM_SS`` in the working directory, as ``ros2 bag record`` names it.
+* ``topics`` (string[]): ``'name:pkg/msg/Type'`` entries subscribed at start, before any
+  publisher exists; default: the topic contract of the mission graph.
+* ``discover_all_topics`` (bool, default true): also record every other topic that appears.
+* ``discovery_period_s`` (double, default 0.5, wall time): how often the graph is looked at.
+* ``exclude_topics`` (string[], default none): topics never recorded.
+* ``compression`` (``zstd`` | ``lz4`` | ``none``), ``chunk_size_bytes`` (int),
+  ``fsync_chunks`` (bool): how the MCAP file is written (see :mod:`debris_bag.bag`).
+
+Subscriptions are raw (the CDR bytes are stored as received). Each subscription's QoS is
+adapted to the publishers the way rosbag2 does it: reliable only if every publisher is,
+transient_local only if every publisher is (so latched messages published before the
+recorder started are captured); a subscription is re-created when the publishers change
+(duplicates from the overlap are dropped). The publishers' offered profiles go into the
+channel metadata. Log time is the middleware's receive time (system clock), publish time
+the source timestamp. SIGINT and SIGTERM stop the node at a callback boundary, the messages
+the middleware already received are drained and the bag is finalized (summary,
+``metadata.yaml``); a second signal skips the drain.
+"""
+from __future__ import annotations
+
+from collections import deque
+import datetime
+import functools
+import importlib
+import sys
+import time
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
+
+from debris_core.ros import contract
+from debris_core.ros.runner import run_node
+from debris_bag.bag import (BagWriter, BagWriterConfig, COMPRESSIONS,
+                            DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES,
+                            QosProfileRecord, normalize_type_name)
+
+NODE_NAME = 'recorder'
+RECORD_QUEUE_DEPTH = 1000    # messages kept per subscription while the executor is busy
+DEDUPE_WINDOW = 256          # latest messages per topic remembered to drop re-deliveries
+DRAIN_TIMEOUT_S = 2.0        # s, wall: at most this long to take pending messages at stop
+DRAIN_POLL_S = 0.05          # s, wall: no message for this long = nothing pending
+STRING_ARRAY = Parameter.Type.STRING_ARRAY  # declared without a default: none excluded
+
+# The mission graph's topic contract (README): recorded from the start.
+DEFAULT_TOPICS = [f'{topic}:{type_name}' for topic, type_name in contract.TOPIC_TYPES.items()]
+
+_UNSET = Duration(nanoseconds=0)  # RMW_DURATION_DEFAULT: deadline/lifespan/lease unspecified
+
+# Subscription profiles the recorder picks from (all policies spelled out).
+RECORD_QOS_RELIABLE_VOLATILE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=RECORD_QUEUE_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+    deadline=_UNSET, lifespan=_UNSET, liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
+    liveliness_lease_duration=_UNSET, avoid_ros_namespace_conventions=False)
+RECORD_QOS_RELIABLE_TRANSIENT_LOCAL = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=RECORD_QUEUE_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    deadline=_UNSET, lifespan=_UNSET, liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
+    liveliness_lease_duration=_UNSET, avoid_ros_namespace_conventions=False)
+RECORD_QOS_BEST_EFFORT_VOLATILE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=RECORD_QUEUE_DEPTH,
+    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
+    deadline=_UNSET, lifespan=_UNSET, liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
+    liveliness_lease_duration=_UNSET, avoid_ros_namespace_conventions=False)
+RECORD_QOS_BEST_EFFORT_TRANSIENT_LOCAL = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=RECORD_QUEUE_DEPTH,
+    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    deadline=_UNSET, lifespan=_UNSET, liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
+    liveliness_lease_duration=_UNSET, avoid_ros_namespace_conventions=False)
+RECORD_QOS = {  # (reliable, transient_local) -> subscription profile
+    (True, False): RECORD_QOS_RELIABLE_VOLATILE,
+    (True, True): RECORD_QOS_RELIABLE_TRANSIENT_LOCAL,
+    (False, False): RECORD_QOS_BEST_EFFORT_VOLATILE,
+    (False, True): RECORD_QOS_BEST_EFFORT_TRANSIENT_LOCAL,
+}
+DEFAULT_QOS_KEY = (True, False)  # no publisher known yet: reliable, volatile
+
+
+def parse_topic_spec(spec: str) -> tuple[str, str]:
+    """Split ``'name:pkg/msg/Type'`` into ``(name, 'pkg/msg/Type')``; ValueError if bad."""
+    name, sep, type_name = str(spec).partition(':')
+    if not sep or not name.startswith('/') or len(name) < 2:
+        raise ValueError(f'topics entry {spec!r} must be "/topic/name:pkg/msg/Type"')
+    return name, normalize_type_name(type_name.strip())
+
+
+def qos_record(profile: QoSProfile) -> QosProfileRecord:
+    """Convert an rclpy (offered) QoS profile to the record written to the bag."""
+    return QosProfileRecord(
+        history=profile.history.name.lower(), depth=int(profile.depth),
+        reliability=profile.reliability.name.lower(),
+        durability=profile.durability.name.lower(),
+        deadline_ns=int(profile.deadline.nanoseconds),
+        lifespan_ns=int(profile.lifespan.nanoseconds),
+        liveliness=profile.liveliness.name.lower(),
+        liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def adapted_qos_key(profiles: list[QoSProfile]) -> tuple[bool, bool]:
+    """Return (reliable, transient_local) a subscription needs to match every publisher."""
+    if not profiles:
+        return DEFAULT_QOS_KEY
+    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
+    latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
+    return reliable, latched
+
+
+def message_class(type_name: str):
+    """Import the Python class of ``pkg/msg/Type``; ValueError if it is not installed."""
+    package, namespace, name = normalize_type_name(type_name).split('/')
+    try:
+        return getattr(importlib.import_module(f'{package}.{namespace}'), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f'message type {type_name} is not installed') from None
+
+
+def _hidden(topic: str) -> bool:
+    return any(part.startswith('_') for part in topic.split('/'))
+
+
+class _Subscribed:
+    """The recorder's state for one topic."""
+
+    def __init__(self, type_name: str) -> None:
+        self.type_name = type_name
+        self.subscription = None
+        self.qos_key: tuple[bool, bool] | None = None
+        self.offered: list[QosProfileRecord] = []
+        self.recent: deque = deque(maxlen=DEDUPE_WINDOW)  # keys of the latest messages
+        self.recent_set: set = set()
+
+    def is_duplicate(self, key: tuple) -> bool:
+        """Remember ``key``; return True if it is among the latest DEDUPE_WINDOW keys."""
+        if key in self.recent_set:
+            return True
+        if len(self.recent) == self.recent.maxlen:
+            self.recent_set.discard(self.recent[0])
+        self.recent.append(key)
+        self.recent_set.add(key)
+        return False
+
+
+class RecorderNode(Node):
+    """Records raw messages of the graph's topics into a :class:`~debris_bag.bag.BagWriter`."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.output_dir = self.declare_parameter('output_dir', '').value
+        self.topic_specs = self.declare_parameter('topics', DEFAULT_TOPICS).value
+        self.discover_all = self.declare_parameter('discover_all_topics', True).value
+        self.discovery_period = self.declare_parameter('discovery_period_s', 0.5).value
+        self.exclude = self.declare_parameter('exclude_topics', STRING_ARRAY).value or []
+        self.compression = self.declare_parameter('compression', 'zstd').value
+        self.chunk_size = self.declare_parameter('chunk_size_bytes', DEFAULT_CHUNK_BYTES).value
+        self.fsync_chunks = self.declare_parameter('fsync_chunks', True).value
+        always = self._validate()
+        if not self.output_dir:
+            stamp = datetime.datetime.now().strftime('%Y_%m_%d-%H_%M_%S')
+            self.output_dir = f'rosbag2_{stamp}'
+        config = BagWriterConfig(compression=self.compression,
+                                 chunk_size_bytes=self.chunk_size,
+                                 fsync_chunks=self.fsync_chunks)
+        self.bag = BagWriter(self.output_dir, config)
+        self._topics: dict[str, _Subscribed] = {}
+        self._skipped: set[str] = set()
+        for topic, type_name in always:
+            self._start_topic(topic, type_name)
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.discovery_timer = self.create_timer(self.discovery_period, self._discover,
+                                                 clock=self._wall)
+        self.get_logger().info(
+            f'recording to {self.bag.path} ({self.compression}, chunks of '
+            f'{self.chunk_size} B): {len(always)} topics at start'
+            + (', plus every discovered topic' if self.discover_all else ''))
+
+    def _validate(self) -> list[tuple[str, str]]:
+        if not isinstance(self.discovery_period, (int, float)) or self.discovery_period <= 0:
+            raise ValueError('parameter discovery_period_s must be > 0')
+        if self.compression not in COMPRESSIONS:
+            raise ValueError(f'parameter compression must be one of {", ".join(COMPRESSIONS)}')
+        try:
+            always = [parse_topic_spec(spec) for spec in self.topic_specs]
+        except ValueError as exc:
+            raise ValueError(f'parameter topics: {exc}') from None
+        names = [name for name, _ in always]
+        if len(set(names)) != len(names):
+            raise ValueError('parameter topics: a topic is listed twice')
+        for name in self.exclude:
+            if not str(name).startswith('/'):
+                raise ValueError(f'parameter exclude_topics: {name!r} must be an absolute name')
+        return [(n, t) for n, t in always if n not in self.exclude]
+
+    # --- stopping --------------------------------------------------------------------------
+
+    def drain(self) -> None:
+        """Write the messages already received by the middleware (call after spinning)."""
+        self.discovery_timer.cancel()
+        deadline = time.monotonic() + DRAIN_TIMEOUT_S
+        while time.monotonic() < deadline:
+            before = self.bag.message_count
+            rclpy.spin_once(self, timeout_sec=DRAIN_POLL_S)
+            if self.bag.message_count == before:
+                break
+
+    def close_bag(self) -> None:
+        """Finalize the bag (summary, metadata.yaml) and log the message counts."""
+        if self.bag.closed:
+            return
+        for topic, state in self._topics.items():  # topics without messages are listed too
+            if not self.bag.has_topic(topic):
+                self.bag.add_topic(topic, state.type_name, state.offered)
+        counts = self.bag.close()
+        summary = ', '.join(f'{t}: {n}' for t, n in sorted(counts.items())) or 'no topics'
+        self.get_logger().info(
+            f'closed {self.bag.path}: {self.bag.message_count} messages ({summary})')
+
+    # --- subscriptions ---------------------------------------------------------------------
+
+    def _skip(self, topic: str, reason: str) -> None:
+        if topic not in self._skipped:
+            self._skipped.add(topic)
+            self.get_logger().warning(f'not recording {topic}: {reason}')
+
+    def _start_topic(self, topic: str, type_name: str) -> None:
+        try:
+            message_class(type_name)
+            self.bag.definitions.full_text(type_name)
+        except ValueError as exc:
+            self._skip(topic, str(exc))
+            return
+        self._topics[topic] = _Subscribed(type_name)
+        self._adapt(topic)
+
+    def _publisher_profiles(self, topic: str, state: _Subscribed) -> list[QoSProfile]:
+        infos = [i for i in self.get_publishers_info_by_topic(topic)
+                 if normalize_type_name(i.topic_type) == state.type_name]
+        if infos:
+            state.offered = [qos_record(i.qos_profile) for i in infos]
+        return [i.qos_profile for i in infos]
+
+    def _adapt(self, topic: str) -> None:
+        state = self._topics[topic]
+        profiles = self._publisher_profiles(topic, state)
+        key = adapted_qos_key(profiles)
+        if state.subscription is not None and (not profiles or key == state.qos_key):
+            return
+        old = state.subscription  # kept until the new one exists: no gap, duplicates dropped
+        state.subscription = self.create_subscription(
+            message_class(state.type_name), topic, functools.partial(self._on_message, topic),
+            RECORD_QOS[key], raw=True)
+        state.qos_key = key
+        if old is not None:
+            self.destroy_subscription(old)
+        self.get_logger().info(
+            f'subscribed {topic} [{state.type_name}] '
+            f'{"reliable" if key[0] else "best_effort"}, '
+            f'{"transient_local" if key[1] else "volatile"}')
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._topics:
+                self._adapt(topic)
+            elif not self.discover_all or topic in self._skipped or topic in self.exclude:
+                continue
+            elif _hidden(topic):
+                continue
+            elif len(types) != 1:
+                self._skip(topic, f'published with several types {types}')
+            else:
+                self._start_topic(topic, types[0])
+
+    def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        """Store one serialized message (the only work done in a subscription callback)."""
+        log_ns = int(info.get('received_timestamp') or time.time_ns())
+        publish_ns = int(info.get('source_timestamp') or log_ns)
+        sequence = int(info.get('publication_sequence_number') or 0)
+        state = self._topics[topic]
+        # A re-created transient_local subscription gets the publishers' history again.
+        if state.is_duplicate((publish_ns, sequence, len(data), hash(data))):
+            return
+        if not self.bag.has_topic(topic):
+            if not state.offered:
+                self._publisher_profiles(topic, state)
+            self.bag.add_topic(topic, state.type_name, state.offered)
+        self.bag.write(topic, data, log_ns, publish_ns, sequence)
+
+
+def _finish(node: RecorderNode) -> None:
+    """After spinning: write what the middleware still holds, then finalize the bag."""
+    try:
+        if rclpy.ok():
+            node.drain()
+    finally:
+        node.close_bag()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the recorder until SIGINT/SIGTERM, then drain and finalize the bag."""
+    return run_node(RecorderNode, NODE_NAME, args, on_exit=_finish)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

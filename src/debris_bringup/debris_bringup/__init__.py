@@ -1,0 +1,3 @@
+"""Bring-up: the mission launcher (parameters, processes, supervision), the launch file and the
+installed config.
+"""

@@ -1,0 +1,3 @@
+"""Evaluation without ROS: mission parameters, the headless mission loop, baselines, bounds and
+campaigns.
+"""

@@ -1,0 +1,1 @@
+"""Test support: the stand-in flight computer, process helpers, polling and shared test worlds."""

@@ -1,0 +1,133 @@
+"""Node-level tests of the simulator: lockstep stepping, stamps, saturation, bad commands."""
+
+from geometry_msgs.msg import AccelStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from chaser_sim.sim_node import SimNode
+from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
+from debris_core.ros import contract, convert
+from debris_testing.fixtures import wait_for
+
+DEADLINE_S = 20.0
+N_LEO = mean_motion_from_altitude(450e3)  # rad/s
+
+
+class Commander:
+    """A test node answering every odometry sample with a fixed (possibly bad) command."""
+
+    def __init__(self, node, command):
+        self.node = node
+        self.command = command
+        self.odom = []
+        self.pub = node.create_publisher(AccelStamped, contract.ACCEL_CMD_TOPIC,
+                                         contract.STREAM_QOS)
+        node.create_subscription(Odometry, contract.ODOM_TOPIC, self.on_odom,
+                                 contract.STREAM_QOS)
+
+    def on_odom(self, msg):
+        self.odom.append(msg)
+        cmd = AccelStamped()
+        cmd.header.stamp = msg.header.stamp
+        cmd.accel.linear.x, cmd.accel.linear.y = self.command
+        self.pub.publish(cmd)
+
+
+def spin_until(executor, predicate, what: str = 'the condition'):
+    return wait_for(predicate, what, step=lambda: executor.spin_once(timeout_sec=0.05))
+
+
+def make_sim(**params):
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    return SimNode(parameter_overrides=overrides)
+
+
+def test_lockstep_steps_once_per_answered_command_and_saturates():
+    sim = make_sim(a_max=0.2, min_odom_subscribers=1, initial_position=[1.0, 2.0])
+    helper = rclpy.create_node('commander')
+    cmd = Commander(helper, (1.0, -0.1))       # x beyond the 0.2 m/s^2 thruster limit
+    ex = SingleThreadedExecutor()
+    ex.add_node(sim)
+    ex.add_node(helper)
+    assert spin_until(ex, lambda: len({convert.time_ns(m.header.stamp) for m in cmd.odom}) > 20)
+    stamps = sorted({convert.time_ns(m.header.stamp) for m in cmd.odom})
+    assert stamps[:21] == [k * 100_000_000 for k in range(21)]   # exact 0.1 s steps from 0
+    last = [m for m in cmd.odom if convert.time_ns(m.header.stamp) == stamps[20]][-1]
+    x = convert.state_from_odom(last, 2)
+    t = 2.0
+    np.testing.assert_allclose(x, [1.0 + 0.5 * 0.2 * t * t, 2.0 - 0.5 * 0.1 * t * t,
+                                   0.2 * t, -0.1 * t], atol=1e-12)
+    assert sim.timeouts == 0
+    ex.shutdown()
+    sim.destroy_node()
+    helper.destroy_node()
+
+
+def test_nan_command_is_rejected_and_never_reaches_the_state():
+    sim = make_sim(min_odom_subscribers=1, lockstep_timeout_s=0.2, command_timeout_s=0.1)
+    helper = rclpy.create_node('commander')
+    commander = Commander(helper, (float('nan'), 0.0))
+    ex = SingleThreadedExecutor()
+    ex.add_node(sim)
+    ex.add_node(helper)
+    # the clock never starts: no valid command ever answered the first odometry
+    assert spin_until(ex, lambda: sim.rejected >= 2)
+    assert sim.sim.steps == 0 and np.all(np.isfinite(sim.sim.x))
+    assert {convert.time_ns(m.header.stamp) for m in commander.odom} == {0}
+    ex.shutdown()
+    sim.destroy_node()
+    helper.destroy_node()
+
+
+@pytest.mark.parametrize('name, value, message', [
+    ('mode', 'fast', 'mode'),
+    ('dt', -0.1, 'dt'),
+    ('initial_position', [0.0, 0.0, 0.0], 'initial_position'),
+    ('dim', 4, 'dim'),
+])
+def test_bad_parameters_raise_value_error_naming_the_parameter(name, value, message):
+    with pytest.raises(ValueError, match=message):
+        make_sim(**{name: value})
+
+
+def test_realtime_mode_steps_on_wall_time_without_waiting_for_commands():
+    sim = make_sim(mode='realtime', dt=0.02, initial_velocity=[1.0, 0.0])
+    helper = rclpy.create_node('listener')
+    odom = []
+    helper.create_subscription(Odometry, contract.ODOM_TOPIC, odom.append, contract.STREAM_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(sim)
+    ex.add_node(helper)
+    assert spin_until(ex, lambda: len(odom) >= 10)
+    # no command: free flight at 1 m/s, every sample exactly on its stamp's position
+    for msg in odom:
+        t = convert.time_s(msg.header.stamp)
+        x = convert.state_from_odom(msg, 2)
+        np.testing.assert_allclose(x, [t, 0.0, 1.0, 0.0], atol=1e-12)
+    ex.shutdown()
+    sim.destroy_node()
+    helper.destroy_node()
+
+
+def test_sim_node_builds_the_cw_plant_from_its_parameters():
+    sim = make_sim(model='clohessy_wiltshire', mean_motion_radps=N_LEO, dim=3, dt=2.0,
+                   initial_position=[10.0, 0.0, 0.0], initial_velocity=[0.0, 0.0, 0.0])
+    model = sim.sim.discrete.model
+    assert model.name == 'clohessy_wiltshire' and model.dim == 3 and model.mean_motion == N_LEO
+    np.testing.assert_array_equal(sim.sim.discrete.a_d, clohessy_wiltshire(3, N_LEO)
+                                  .discretize(2.0)[0])
+    sim.destroy_node()
+
+
+@pytest.mark.parametrize('params', [
+    {'model': 'clohessy_wiltshire'},                                # n missing
+    {'model': 'clohessy_wiltshire', 'mean_motion_radps': 0.064},    # deg/s
+    {'model': 'double_integrator', 'mean_motion_radps': 1.1e-3},    # n never used
+])
+def test_sim_node_rejects_a_bad_mean_motion_naming_the_parameter(params):
+    with pytest.raises(ValueError, match='mean_motion_radps'):
+        make_sim(**params)

@@ -1,0 +1,409 @@
+"""Metrics, plots and the analyze command on synthesized recordings with closed-form answers."""
+import json
+import math
+from pathlib import Path
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import AccelStamped, Pose, PoseArray, PoseStamped
+from nav_msgs.msg import Odometry, Path as PathMsg
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+from visualization_msgs.msg import Marker, MarkerArray
+
+from debris_analysis.analyze import main as analyze_main
+from debris_bag.bag import BagWriter
+from debris_analysis.metrics import (compute_metrics, format_table, held_delta_v,
+                                     load_recording, metrics_from_recording, Recording,
+                                     sample_clearance, smoothness, StatusSample,
+                                     total_curvature)
+from debris_analysis.plots import (plot_clearance, plot_solve_time, plot_speed_accel,
+                                   plot_trajectory)
+
+WALL0_NS = 1_700_000_000_000_000_000   # ns, log time of sim time 0
+WALL_RATE = 2.0                        # wall seconds per sim second in the synthetic runs
+TYPES = {'/debris/targets': 'geometry_msgs/msg/PoseArray',
+         '/debris/obstacles': 'visualization_msgs/msg/MarkerArray',
+         '/planner/path': 'nav_msgs/msg/Path',
+         '/chaser/odom': 'nav_msgs/msg/Odometry',
+         '/chaser/accel_cmd': 'geometry_msgs/msg/AccelStamped',
+         '/mission/status': 'diagnostic_msgs/msg/DiagnosticArray',
+         '/nmpc/status': 'diagnostic_msgs/msg/DiagnosticArray'}
+
+
+def xyz(p) -> list[float]:
+    """Three floats (rclpy serializes an int put in a float64 field as garbage)."""
+    return [float(v) for v in (list(p) + [0.0])[:3]]
+
+
+def stamp(t: float) -> Time:
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def log_ns(t: float, extra_ns: int = 0) -> int:
+    return WALL0_NS + int(round(t * WALL_RATE * 1e9)) + extra_ns
+
+
+def pose_array(points) -> PoseArray:
+    msg = PoseArray()
+    msg.header.frame_id = 'map'
+    for p in points:
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = xyz(p)
+        msg.poses.append(pose)
+    return msg
+
+
+def markers(spheres) -> MarkerArray:
+    msg = MarkerArray()
+    for i, (c, r) in enumerate(spheres):
+        m = Marker(ns='obstacles', id=i, type=Marker.SPHERE, action=Marker.ADD)
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = xyz(c)
+        m.scale.x = m.scale.y = m.scale.z = 2.0 * r
+        msg.markers.append(m)
+    return msg
+
+
+def path_msg(points) -> PathMsg:
+    msg = PathMsg()
+    msg.header.frame_id = 'map'
+    for p in points:
+        ps = PoseStamped()
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = xyz(p)
+        msg.poses.append(ps)
+    return msg
+
+
+def diagnostic(name: str, t: float, values: dict) -> DiagnosticArray:
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp(t)
+    msg.status.append(DiagnosticStatus(name=name, values=[
+        KeyValue(key=k, value=str(v)) for k, v in values.items()]))
+    return msg
+
+
+def odom(t: float, p, v) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = 'map'
+    msg.child_frame_id = 'chaser'
+    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = xyz(p)
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = xyz(v)
+    return msg
+
+
+def accel(t: float, a) -> AccelStamped:
+    msg = AccelStamped()
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = 'map'
+    msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z = xyz(a)
+    return msg
+
+
+def write_mission(bag_dir: Path, events: list[tuple[int, str, object]]) -> Path:
+    """Write ``(log_ns, topic, message)`` events (any order) as a bag."""
+    with BagWriter(bag_dir) as bag:
+        for topic, type_name in TYPES.items():
+            bag.add_topic(topic, type_name)
+        for t_log, topic, msg in sorted(events, key=lambda e: e[0]):
+            bag.write(topic, serialize_message(msg), t_log)
+    return bag_dir
+
+
+def mission_status(t: float, state: str, visited: int, total: int, capture: float,
+                   extra_ns: int = 0) -> tuple[int, str, DiagnosticArray]:
+    values = {'state': state, 'leg': visited, 'legs_total': total + 1,
+              'targets_visited': visited, 'targets_total': total, 'goal': '0 0',
+              'capture_radius_m': capture, 'odom_stamp': int(round(t * 1e9)),
+              'path_stamp': 0}
+    # header stamp later than odom_stamp: the metrics must time the mission by odom_stamp
+    return (log_ns(t, extra_ns), '/mission/status', diagnostic('mission', t + 0.5, values))
+
+
+# --- straight line at constant acceleration -------------------------------------------------
+
+A = 0.1      # m/s^2, along +x
+DT = 0.1     # s
+N = 51       # odometry samples, t = 0 .. 5 s
+SPHERE_IN = ((0.6, 0.05, 0.0), 0.1)     # crossed by the line: some samples inside
+SPHERE_FAR = ((0.5, 3.0, 0.0), 0.5)     # clearance 2.5 m from the line
+CAPTURE = 0.2
+
+
+@pytest.fixture
+def line_bag(tmp_path):
+    events = [(log_ns(0.0, -3), '/debris/targets',
+               pose_array([(0, 0), (1.25, 0), (0, 0)])),
+              (log_ns(0.0, -2), '/debris/obstacles', markers([SPHERE_IN, SPHERE_FAR])),
+              (log_ns(0.0, -1), '/planner/path', path_msg([(0, 0), (0.6, 0.3), (1.25, 0)])),
+              mission_status(0.0, 'EXECUTING', 0, 1, CAPTURE)]
+    for i in range(N):
+        t = i * DT
+        events.append((log_ns(t), '/chaser/odom',
+                       odom(t, (0.5 * A * t * t, 0.0, 0.0), (A * t, 0.0, 0.0))))
+        if i < N - 1:
+            events.append((log_ns(t, 1000), '/chaser/accel_cmd', accel(t, (A, 0.0, 0.0))))
+    # the simulator re-sent the initial odometry once: one sample, not two
+    events.append((log_ns(0.0, 10), '/chaser/odom', odom(0.0, (0, 0, 0), (0, 0, 0))))
+    t_end = (N - 1) * DT
+    events.append(mission_status(t_end, 'COMPLETE', 1, 1, CAPTURE, 5000))
+    return write_mission(tmp_path / 'line', events)
+
+
+def test_straight_line_metrics_match_closed_form(line_bag):
+    m = compute_metrics(line_bag)
+    t_end = (N - 1) * DT
+    x = 0.5 * A * (np.arange(N) * DT) ** 2
+    clearance = np.hypot(x - SPHERE_IN[0][0], SPHERE_IN[0][1]) - SPHERE_IN[1]
+    assert m['targets_total'] == 1 and m['targets_visited'] == 1
+    assert m['final_state'] == 'COMPLETE'
+    assert m['returned_to_dock'] is False      # ends at the target, 1.25 m from the dock
+    assert m['dock_distance_m'] == pytest.approx(1.25, abs=1e-12)
+    assert m['success'] is False
+    assert m['collisions'] == int(np.count_nonzero(clearance < 0)) == 5
+    assert m['min_clearance_m'] == pytest.approx(clearance.min(), abs=1e-12)
+    assert m['delta_v_mps'] == pytest.approx(A * t_end, rel=1e-12)
+    assert m['path_length_m'] == pytest.approx(0.5 * A * t_end ** 2, rel=1e-12)
+    assert m['mission_time_s'] == pytest.approx(t_end, abs=1e-9)
+    assert m['wall_time_s'] == pytest.approx(WALL_RATE * t_end + 4000e-9, abs=1e-9)
+    assert m['legs_planned'] == 1
+    assert m['odom_samples'] == N and m['commands'] == N - 1
+    p = m['paper']
+    assert p['path_length_m'] == m['path_length_m']
+    assert p['fuel'] == m['delta_v_mps']
+    assert p['smoothness'] == 0.0
+    assert p['total_time_s'] == m['mission_time_s']
+    assert p['max_acceleration_mps2'] == pytest.approx(A, rel=1e-12)
+    assert p['max_deceleration_mps2'] == 0.0
+    assert p['waypoints'] == N
+    assert p['total_curvature_rad'] == 0.0
+    assert m['nmpc_solve_ms'] == {'median': None, 'p99': None}
+    json.dumps(m)   # every value is JSON-serializable
+
+
+# --- closed square back to the dock ---------------------------------------------------------
+
+SIDE = 1.0
+STEP = 0.25      # m between samples, speed 1 m/s -> 0.25 s per sample
+CORNERS = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)]
+
+
+def square_samples():
+    points, velocities = [], []
+    for (x0, y0), (x1, y1) in zip(CORNERS[:-1], CORNERS[1:]):
+        direction = ((x1 - x0) / SIDE, (y1 - y0) / SIDE)
+        for k in range(int(SIDE / STEP)):
+            s = k * STEP
+            points.append((x0 + direction[0] * s, y0 + direction[1] * s, 0.0))
+            velocities.append((direction[0], direction[1], 0.0))
+    points.append((0.0, 0.0, 0.0))
+    velocities.append((0.0, 0.0, 0.0))
+    return points, velocities
+
+
+FALLBACKS = {10: 'brake', 20: 'shifted_plan', 30: 'True'}   # steps that did not use the solver
+
+
+@pytest.fixture
+def square_bag(tmp_path):
+    points, velocities = square_samples()
+    events = [(log_ns(0.0, -2), '/debris/targets', pose_array(CORNERS)),
+              (log_ns(0.0, -1), '/debris/obstacles', markers([])),
+              mission_status(0.0, 'EXECUTING', 0, 3, CAPTURE)]
+    for leg in range(4):
+        events.append((log_ns(leg, -1), '/planner/path',
+                       path_msg([CORNERS[leg], CORNERS[leg + 1]])))
+    for i, (p, v) in enumerate(zip(points, velocities)):
+        t = i * STEP
+        events.append((log_ns(t), '/chaser/odom', odom(t, p, v)))
+        sign = 1.0 if i % 2 == 0 else -1.0
+        events.append((log_ns(t, 100), '/chaser/accel_cmd', accel(t, (sign, 0.0, 0.0))))
+    for k in range(1, 101):   # solve 1..100 ms, latency twice that
+        t = k * 0.01
+        values = {'solve_ms': float(k), 'latency_ms': 2.0 * k, 'iterations': 5,
+                  'solver_status': 'Solve_Succeeded',
+                  'fallback': FALLBACKS.get(k, '' if k % 2 else 'False'),
+                  'max_slack_m': 0.05 if k == 50 else 0.0}
+        events.append((log_ns(t, 200), '/nmpc/status', diagnostic('nmpc', t, values)))
+    t_end = (len(points) - 1) * STEP
+    events.append(mission_status(t_end, 'COMPLETE', 3, 3, CAPTURE, 300))
+    return write_mission(tmp_path / 'square', events)
+
+
+def test_closed_square_metrics_match_closed_form(square_bag):
+    m = compute_metrics(square_bag)
+    points, _ = square_samples()
+    k = len(points)                            # 17 samples, 17 commands
+    assert m['success'] is True
+    assert m['returned_to_dock'] is True and m['dock_distance_m'] == 0.0
+    assert m['targets_total'] == 3 and m['targets_visited'] == 3
+    assert m['targets_reached_odom'] == 3
+    assert m['collisions'] == 0 and m['min_clearance_m'] is None
+    assert m['path_length_m'] == pytest.approx(4 * SIDE, rel=1e-12)
+    assert m['delta_v_mps'] == pytest.approx(1.0 * STEP * (k - 1), rel=1e-12)  # last held 0
+    assert m['legs_planned'] == 4
+    p = m['paper']
+    assert p['waypoints'] == k
+    assert p['total_curvature_rad'] == pytest.approx(3 * math.pi / 2, rel=1e-12)
+    # |(+1) - (-1)|^2 between consecutive commands; the command stamped at the COMPLETE
+    # instant acts after the mission and is not part of the flight
+    assert p['smoothness'] == pytest.approx(4.0 * (k - 2), rel=1e-12)
+    assert p['max_acceleration_mps2'] == pytest.approx(1.0)   # +1 along +x on the first side
+    assert p['max_deceleration_mps2'] == pytest.approx(1.0)
+    assert m['nmpc_steps'] == 100 and m['nmpc_fallbacks'] == 3
+    assert m['nmpc_max_slack_m'] == pytest.approx(0.05)
+    assert m['nmpc_solve_ms']['median'] == pytest.approx(50.5)
+    assert m['nmpc_solve_ms']['p99'] == pytest.approx(1 + 0.99 * 99)     # linear interpolation
+    assert m['nmpc_latency_ms']['median'] == pytest.approx(101.0)
+    assert m['nmpc_latency_ms']['p99'] == pytest.approx(2 * (1 + 0.99 * 99))
+    assert m['mission_time_s'] == pytest.approx((k - 1) * STEP)
+
+
+def test_helpers_on_small_cases():
+    assert total_curvature(np.array([[0, 0], [1, 0], [1, 1]])) == pytest.approx(math.pi / 2)
+    # a repeated point (zero-length segment) does not count as a turn
+    assert total_curvature(np.array([[0, 0], [1, 0], [1, 0], [2, 0]])) == 0.0
+    assert total_curvature(np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1]])) == \
+        pytest.approx(math.pi / 2)
+    commands = np.array([[3, 4, 0], [1, 0, 0], [0, 2, 0]])
+    assert held_delta_v(np.array([0.0, 1.0, 3.0]), commands, 4.0) == 5 + 2 + 2
+    assert smoothness(np.array([[0, 0, 0], [1, 2, 0], [1, 2, 2]])) == 5 + 4
+
+
+def test_format_table_lists_mission_and_paper_metrics(square_bag):
+    text = format_table(compute_metrics(square_bag))
+    assert 'success' in text and 'yes' in text
+    for label in ('path length', 'fuel (delta-v)', 'smoothness', 'total time',
+                  'max acceleration', 'max deceleration', 'waypoints', 'total curvature'):
+        assert label in text
+    assert '50.5 / 99.01' in text
+
+
+def test_plot_and_analyze_write_files(square_bag, tmp_path, capsys):
+    png = plot_trajectory(square_bag, tmp_path / 'plot' / 'trajectory.png')
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    width_2d = int.from_bytes(png.read_bytes()[16:20], 'big')
+    out = tmp_path / 'report'
+    assert analyze_main([str(square_bag), '--out', str(out), '--require-success']) == 0
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['success'] is True and metrics['paper']['waypoints'] == 17
+    assert (out / 'trajectory.png').stat().st_size > 0
+    assert 'total curvature' in capsys.readouterr().out
+    assert load_recording(square_bag).dim == 2
+    assert width_2d == 900
+
+
+def test_three_d_world_gets_two_projections(tmp_path):
+    events = [(log_ns(0.0, -1), '/debris/targets',
+               pose_array([(0, 0, 0), (1, 1, 1), (0, 0, 0)])),
+              (log_ns(0.0, -1), '/debris/obstacles', markers([((0.5, 0.5, 0.2), 0.1)]))]
+    for i in range(5):
+        t = 0.1 * i
+        events.append((log_ns(t), '/chaser/odom', odom(t, (t, t, t), (1.0, 1.0, 1.0))))
+    bag = write_mission(tmp_path / 'b3', events)
+    rec = load_recording(bag)
+    assert rec.dim == 3
+    np.testing.assert_array_equal(rec.targets, [[1.0, 1.0, 1.0]])
+    np.testing.assert_array_equal(rec.obstacle_centers, [[0.5, 0.5, 0.2]])
+    np.testing.assert_allclose(rec.obstacle_radii, [0.1], rtol=1e-15)
+    png = plot_trajectory(bag, tmp_path / 't3.png')
+    assert int.from_bytes(png.read_bytes()[16:20], 'big') == 1680   # two panels side by side
+
+
+def test_failed_mission_exits_one_with_require_success(line_bag, tmp_path):
+    assert analyze_main([str(line_bag), '--out', str(tmp_path / 'o')]) == 0
+    assert analyze_main([str(line_bag), '--out', str(tmp_path / 'o'),
+                         '--require-success']) == 1
+
+
+def test_bad_bags_give_one_line_errors(tmp_path, capsys):
+    with pytest.raises(ValueError, match='no such bag directory'):
+        compute_metrics(tmp_path / 'missing')
+    empty = write_mission(tmp_path / 'empty', [])
+    with pytest.raises(ValueError, match='no odometry'):
+        compute_metrics(empty)
+    assert analyze_main([str(tmp_path / 'missing')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('analyze: error:') and err.count('\n') == 1
+
+
+# --- the plots a person looks at, and the comparison of several runs -----------------------
+
+PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
+
+
+def test_analyze_writes_the_time_plots_from_one_decoding(square_bag, tmp_path, capsys):
+    out = tmp_path / 'report'
+    assert analyze_main([str(square_bag), '--out', str(out), '--a-max', '0.5']) == 0
+    for name in ('trajectory.png', 'speed_accel.png', 'solve_time.png', 'clearance.png'):
+        data = (out / name).read_bytes()
+        assert data[:8] == PNG_MAGIC and len(data) > 10_000, name
+    assert 'speed_accel.png' in capsys.readouterr().out
+
+
+def test_clearance_is_the_distance_to_the_nearest_surface(line_bag):
+    rec = load_recording(line_bag)
+    x = 0.5 * A * (np.arange(N) * DT) ** 2
+    expected = np.minimum(np.hypot(x - SPHERE_IN[0][0], SPHERE_IN[0][1]) - SPHERE_IN[1],
+                          np.hypot(x - SPHERE_FAR[0][0], SPHERE_FAR[0][1]) - SPHERE_FAR[1])
+    np.testing.assert_allclose(sample_clearance(rec), expected, rtol=0, atol=1e-12)
+    assert sample_clearance(Recording()).shape == (0,)
+
+
+def test_plots_of_an_empty_recording_say_so_instead_of_failing(tmp_path):
+    rec = Recording()
+    for plot, name in ((plot_speed_accel, 'sa.png'), (plot_solve_time, 'st.png'),
+                       (plot_clearance, 'cl.png')):
+        assert plot(rec, tmp_path / name).read_bytes()[:8] == PNG_MAGIC
+    with pytest.raises(ValueError, match='a_max'):
+        plot_speed_accel(rec, tmp_path / 'x.png', a_max=0.0)
+
+
+def test_compare_tabulates_the_same_metrics_side_by_side(line_bag, square_bag, tmp_path,
+                                                         capsys):
+    out = tmp_path / 'cmp'
+    assert analyze_main(['--compare', str(line_bag), str(square_bag), '--out', str(out)]) == 0
+    table = capsys.readouterr().out
+    runs = json.loads((out / 'comparison.json').read_text())['runs']
+    assert [r['metrics'] for r in runs] == [json.loads(json.dumps(compute_metrics(b)))
+                                            for b in (line_bag, square_bag)]
+    labels = [r['label'] for r in runs]
+    assert labels[0].endswith('/line') and labels[1].endswith('/square')
+    header = table.splitlines()[0]
+    assert header.split()[0] == 'mission' and labels[0] in header and labels[1] in header
+    row = next(line for line in table.splitlines() if line.startswith('path length'))
+    assert row.split()[2:4] == [f'{0.5 * A * ((N - 1) * DT) ** 2:.6g}', f'{4 * SIDE:.6g}']
+    assert (out / 'comparison_trajectories.png').read_bytes()[:8] == PNG_MAGIC
+    assert analyze_main(['--compare', str(line_bag), str(square_bag), '--out', str(out),
+                         '--require-success']) == 1     # the line run did not succeed
+
+
+def test_analyze_argument_errors_are_one_line(line_bag, tmp_path, capsys):
+    for args in (['--compare', str(line_bag), '--out', str(tmp_path)],
+                 [str(line_bag), '--compare', str(line_bag), str(line_bag)],
+                 ['--compare', str(line_bag), str(line_bag)],
+                 [str(line_bag), '--a-max', '0']):
+        assert analyze_main(args) == 2, args
+        err = capsys.readouterr().err
+        assert err.startswith('analyze: error:') and err.count('\n') == 1, err
+
+
+def test_flight_metrics_stop_at_complete_and_safety_metrics_do_not():
+    t = np.arange(0.0, 2.01, 0.5)                               # COMPLETE at t = 1.0 s
+    p = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
+    p[-1] = [5.0, 5.0, 0.0]                                     # after COMPLETE: into a sphere
+    status = {'state': 'COMPLETE', 'targets_visited': '1', 'targets_total': '1',
+              'capture_radius_m': '0.1', 'odom_stamp': str(1_000_000_000)}
+    rec = Recording(
+        dock=np.zeros(3), targets=np.array([[1.0, 0.0, 0.0]]),
+        obstacle_centers=np.array([[5.0, 5.0, 0.0]]), obstacle_radii=np.array([0.5]),
+        odom_t=t, odom_p=p, odom_v=np.zeros_like(p),
+        odom_log_ns=(t * 1e9).astype(np.int64), cmd_t=t, cmd_a=np.ones((len(t), 3)),
+        cmd_log_ns=(t * 1e9).astype(np.int64),
+        mission=[StatusSample(t_s=1.0, log_ns=1_000_000_000, values=status)])
+    m = metrics_from_recording(rec)
+    assert m['path_length_m'] == pytest.approx(1.0)             # 0 -> 1 m only
+    assert m['delta_v_mps'] == pytest.approx(math.sqrt(3.0) * 1.0)  # 2 commands x 0.5 s
+    assert m['collisions'] == 1                                  # but every sample is checked
