@@ -61,7 +61,8 @@ class Harness:
     def give_world(self, planner):
         """Publish the world; wait until ``planner`` has the tour and the obstacle."""
         self.world()
-        assert self.spin_until(lambda: planner.tour is not None and len(planner.radii) == 1)
+        sup = planner.supervisor
+        assert self.spin_until(lambda: sup.tour is not None and len(sup.radii) == 1)
 
     def give_leg(self, nmpc, points=LEG):
         """Publish the world and a leg; wait until ``nmpc`` has both."""
@@ -275,10 +276,10 @@ def test_queue_plans_tsp_obstacle_costs_with_its_apf_parameters(tmp_path):
         Parameter('ordering', value='tsp_obstacle'),
         Parameter('apf.influence_distance', value=2.0),
         Parameter('apf.safety_margin', value=0.25)])
-    assert queue.apf == tuned
+    assert queue.params.apf == tuned
     assert queue.order == expected
     queue.destroy_node()
-    with pytest.raises(ValueError, match=r'apf\.\*.*influence_distance'):
+    with pytest.raises(ValueError, match=r'parameter apf: .*influence_distance'):
         QueueNode(parameter_overrides=[Parameter('world_file', value=str(world_file)),
                                        Parameter('apf.influence_distance', value=-1.0)])
 

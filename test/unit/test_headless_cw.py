@@ -35,23 +35,23 @@ def leo_flight(leo_params):
 
 def test_the_plant_mean_motion_is_read_from_the_parameter_file(leo_params):
     sim = yaml.safe_load(LEO_PARAMS.read_text())['chaser_sim']['ros__parameters']
-    assert leo_params.model == 'clohessy_wiltshire'
-    assert leo_params.mean_motion_radps == sim['mean_motion_radps']
-    assert leo_params.nmpc.mean_motion == leo_params.mean_motion_radps
-    assert load_mission_params(config_file('mission.yaml')).mean_motion_radps == 0.0
+    assert leo_params.sim.model == 'clohessy_wiltshire'
+    assert leo_params.sim.mean_motion_radps == sim['mean_motion_radps']
+    assert leo_params.controller.nmpc.mean_motion == leo_params.sim.mean_motion_radps
+    assert load_mission_params(config_file('mission.yaml')).sim.mean_motion_radps == 0.0
 
 
 def test_an_orbital_plant_without_a_mean_motion_is_rejected(leo_params):
     with pytest.raises(ValueError, match='mean_motion'):
-        replace(leo_params, mean_motion_radps=0.0)
+        replace(leo_params.sim, mean_motion_radps=0.0)
     with pytest.raises(ValueError, match='mean_motion_radps'):
-        replace(leo_params, mean_motion_radps=-1e-3)
+        replace(leo_params.sim, mean_motion_radps=-1e-3)
     with pytest.raises(ValueError, match='mean_motion'):
-        replace(leo_params, model='double_integrator')  # keeps n > 0: would be ignored
+        replace(leo_params.sim, model='double_integrator')  # keeps n > 0: would be ignored
 
 
 def test_a_small_3d_world_flies_to_success_on_the_cw_plant(leo_params, leo_flight):
-    metrics = flight_metrics(leo_flight, leo_params.capture_radius_m)
+    metrics = flight_metrics(leo_flight, leo_params.planner.capture_radius_m)
     assert leo_flight.state == STATE_COMPLETE, leo_flight.reason
     assert metrics['success'] and metrics['returned_to_dock']
     assert metrics['targets_visited'] == 2
@@ -62,9 +62,9 @@ def test_a_small_3d_world_flies_to_success_on_the_cw_plant(leo_params, leo_fligh
 
 def test_the_headless_plant_is_the_cw_model(leo_params, leo_flight):
     """Replaying the commands through the CW model gives the flight; the DI does not."""
-    n = leo_params.mean_motion_radps
-    cw = DiscreteModel(make_model('clohessy_wiltshire', 3, n), leo_params.dt)
-    di = DiscreteModel(make_model('double_integrator', 3), leo_params.dt)
+    n, dt = leo_params.sim.mean_motion_radps, leo_params.sim.dt
+    cw = DiscreteModel(make_model('clohessy_wiltshire', 3, n), dt)
+    di = DiscreteModel(make_model('double_integrator', 3), dt)
     x_cw = x_di = leo_flight.x[0]
     for u in leo_flight.cmd_u:
         x_cw, x_di = cw.step(x_cw, u), di.step(x_di, u)

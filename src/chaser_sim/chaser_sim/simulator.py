@@ -4,8 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from debris_core.dynamics import DiscreteModel, LinearModel, saturate
-
-NS_PER_S = 1_000_000_000
+from debris_core.units import NS_PER_S
 
 
 class ChaserSimulator:

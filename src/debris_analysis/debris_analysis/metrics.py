@@ -69,7 +69,7 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
 from debris_core.geometry import path_length
-from debris_core.mission import STATE_COMPLETE
+from debris_core.topics import STATE_COMPLETE
 from debris_bag.bag import find_mcap_file
 
 NS_PER_S = 1_000_000_000

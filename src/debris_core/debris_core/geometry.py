@@ -20,6 +20,21 @@ def segment_gaps(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
     return np.linalg.norm(closest - centers, axis=-1) - radii
 
 
+def as_xyz(points: np.ndarray) -> np.ndarray:
+    """Return points (n, 2 or 3) as (n, 3), z = 0 for 2D (the graph's messages are 3D)."""
+    pts = np.asarray(points, dtype=float)
+    pts = pts.reshape(len(pts), -1) if pts.size else np.zeros((0, 3))
+    out = np.zeros((len(pts), 3))
+    out[:, :pts.shape[1]] = pts
+    return out
+
+
+def xyz(v: np.ndarray) -> tuple[float, float, float]:
+    """Return one point (2 or 3 entries) as an (x, y, z) tuple, z = 0 for 2D."""
+    v = np.asarray(v, dtype=float).ravel()
+    return (float(v[0]), float(v[1]), float(v[2]) if v.shape[0] > 2 else 0.0)
+
+
 def path_length(points: np.ndarray) -> float:
     """Return the length of the polyline through ``points`` (n, d), m."""
     points = np.asarray(points, dtype=float)

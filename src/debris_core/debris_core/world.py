@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from debris_core.config import ConfigError
 from debris_core.dynamics import SUPPORTED_DIMS
 
 MIN_SEPARATION_M = 1e-3  # m, two targets (or a target and the dock) closer than this overlap
@@ -31,7 +32,7 @@ TARGET_KEYS = {'name', 'position'}
 OBSTACLE_KEYS = {'name', 'position', 'radius'}
 
 
-class WorldError(ValueError):
+class WorldError(ConfigError):
     """A world file breaks a rule; the message is one line: ``file: field: rule``."""
 
 

@@ -1,243 +1,178 @@
 """The mission loop without DDS: the graph's cores composed exactly as the nodes compose them.
 
-One call of :func:`fly_mission` replays, sample by sample, what the lockstep graph does:
+One call of :func:`fly_mission` replays, sample by sample, what the lockstep graph does, with
+the very objects the nodes run:
 
 1. the simulator (``chaser_sim.simulator.ChaserSimulator``, the plant of ``sim_node``) holds
    the state ``x_k`` at ``t_k`` (the odometry sample);
-2. the planner step (``apf_planner.planner_node``): if a leg is active and the chaser is
-   within ``capture_radius_m`` of its goal at a speed below ``capture_speed_mps``, the target
-   counts as visited and the next leg starts; the last leg's capture completes the mission.
-   A leg without a path is planned from the measured position (``plan_leg``; a leg that fails,
-   raises or whose path touches an obstacle fails the mission, as in the node);
-3. the controller step (``nmpc_controller.nmpc_node``): a new leg gets a new
-   ``PathReference(path, v_cruise, a_ref)``; the horizon reference is taken at the measured
-   position with ``velocity=`` the measured velocity; ``NmpcSolver.solve`` (one solver per
-   mission, warm-started across legs, ``u_prev`` = the previous command) gives the command;
+2. the planner step: ``MissionSupervisor.observe`` (``debris_core.supervisor``, what
+   ``planner_node`` runs) checks the capture of the current goal, advances the leg, completes
+   the mission, or plans the next leg with the leg planner (``ApfLegPlanner`` by default);
+3. the controller step: ``LegController.step`` (``nmpc_controller.controller``, what
+   ``nmpc_node`` runs) gives the command answering the sample;
 4. the simulator steps once under that command (saturated to the plant's ``a_max``).
 
 The loop stops at the sample whose planner step ends the mission (``COMPLETE`` or
 ``FAILED``) or at the simulator's ``max_sim_time_s`` (``TIMEOUT``). The graph additionally
 holds at the dock for a few control periods after ``COMPLETE`` until the launcher stops it;
-the metrics end the flight at ``COMPLETE`` for both, so they agree (test_headless.py checks
-odometry and commands to 1e-12 and the metrics to round-off on a small world).
+the metrics end the flight at ``COMPLETE`` for both, so they agree (system/test_graph.py
+checks odometry and commands bit for bit on the default world).
 
-Planner and controller are pluggable (:class:`LegPlanner`, :class:`Tracker`) so the
-baselines (``debris_eval.baselines``) fly in this same loop, with the same simulator,
-capture logic and metrics. :func:`flight_metrics` fills a ``metrics.Recording`` from the
-arrays and calls ``metrics.metrics_from_recording``: the very function ``compute_metrics``
-applies to a graph's bag, so both are measured by one implementation.
+Planner and controller are pluggable (:class:`~debris_core.supervisor.LegPlanner`,
+:class:`Tracker`) so the baselines fly in this same loop, with the same simulator, capture
+logic and metrics. :func:`flight_metrics` fills a ``Recording`` from the arrays and calls
+``metrics_from_recording``: the very function ``compute_metrics`` applies to a graph's bag,
+so both are measured by one implementation.
 
 No rclpy here: numpy in, numpy out. Frame ``map``, SI units.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import dataclass
 from pathlib import Path
 import time
-from typing import Any, Callable, Protocol
+from typing import Mapping, Protocol
 
 import numpy as np
 import yaml
 
-from apf_planner.apf import ApfConfig, path_is_clear, plan_leg
-from chaser_sim.simulator import ChaserSimulator, NS_PER_S
-from debris_core.checks import is_positive_real, is_real
-from debris_core.dynamics import make_model, SUPPORTED_DIMS
-from debris_core.mission import (captured, goal_label, STATE_COMPLETE, STATE_EXECUTING,
-                                 STATE_FAILED, STATE_WAITING)
-from debris_bringup.config_files import config_file, MISSION_PARAMS
-from debris_core.world import World
+from apf_planner.leg_planner import ApfLegPlanner
+from apf_planner.params import PlannerParams
+from chaser_sim.params import SimParams
+from chaser_sim.simulator import ChaserSimulator
 from debris_analysis.metrics import median_p99, metrics_from_recording, Recording, StatusSample
+from debris_bringup.config_files import config_file, MISSION_PARAMS
+from debris_core.checks import is_positive_real
+from debris_core.config import ConfigError, from_mapping
+from debris_core.dynamics import make_model
+from debris_core.geometry import as_xyz
+from debris_core.status import MissionStatus
+from debris_core.supervisor import LegPlan, LegPlanner, MissionSupervisor
+from debris_core.topics import STATE_COMPLETE, STATE_FAILED, STATE_TIMEOUT
+from debris_core.units import NS_PER_S
+from debris_core.world import World
 from debris_queue.ordering import mission_sequence
-from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
+from debris_queue.params import QueueParams
+from nmpc_controller.controller import ControlStep, LegController
+from nmpc_controller.nmpc import NmpcSolver
+from nmpc_controller.params import ControllerParams
 from nmpc_controller.reference import PathReference
 
-# planner states of the topic contract (debris_core.ros.contract, which imports rclpy)
-STATE_TIMEOUT = 'TIMEOUT'  # headless only: the simulator reached max_sim_time_s
 TERMINAL_STATES = (STATE_COMPLETE, STATE_FAILED, STATE_TIMEOUT)
 PD_KP = 1.0  # 1/s^2, PD tracker position gain (natural frequency 1 rad/s)
 PD_KD = 2.0  # 1/s, PD tracker velocity gain (critical damping)
+# Sections of a parameter file: the graph nodes' (read) and the recorder's (not used here).
+NODE_SECTIONS = ('chaser_sim', 'debris_queue', 'apf_planner', 'nmpc_controller')
+OTHER_SECTIONS = ('recorder',)
+# Node parameters the launcher derives from the world and the run (a parameter file that sets
+# them is refused by the launcher; the headless loop takes them from the world too).
+DERIVED = {'chaser_sim': ('dim', 'initial_position', 'initial_velocity'),
+           'debris_queue': ('dim', 'world_file'), 'apf_planner': ('dim',),
+           'nmpc_controller': ('dim',)}
 
 
 @dataclass(frozen=True)
 class MissionParams:
-    """Parameters of a mission, as the nodes read them from ``config/mission.yaml``."""
+    """Parameters of a mission: the node dataclasses, as the nodes read them from a file."""
 
-    capture_radius_m: float = 0.1
-    """m, apf_planner: a target is visited inside this radius ..."""
-    capture_speed_mps: float = 0.05
-    """m/s, apf_planner: ... at a speed below this."""
-    v_cruise_mps: float = 0.4
-    """m/s, nmpc_controller: reference cruise speed along a leg."""
-    a_ref_mps2: float = 0.08
-    """m/s^2, nmpc_controller: reference acceleration and braking."""
-    dt: float = 0.1
-    """s, chaser_sim: integration step; must equal the NMPC's control period nmpc.dt."""
-    a_max: float = 0.2
-    """m/s^2 per axis, chaser_sim: thruster saturation of the plant."""
-    model: str = 'double_integrator'
-    """chaser_sim: plant model name (debris_core.dynamics.MODEL_FACTORIES)."""
-    mean_motion_radps: float = 0.0
-    """rad/s, chaser_sim: the plant's mean motion (orbital models); 0 = not used."""
-    max_sim_time_s: float = 900.0
-    """s, chaser_sim: the simulation stops here (the mission times out); 0 = no limit."""
-    ordering: str = 'polygon'
-    """debris_queue: target ordering method (debris_queue.ordering.ORDERING_METHODS)."""
-    apf: ApfConfig = field(default_factory=ApfConfig)
-    """apf_planner: planner tuning (apf.* parameters)."""
-    nmpc: NmpcConfig = field(default_factory=NmpcConfig)
-    """nmpc_controller: controller tuning (nmpc.* parameters)."""
+    sim: SimParams = dataclasses.field(default_factory=SimParams)
+    """chaser_sim: the plant (model, dt, a_max, max_sim_time_s, ...)."""
+    queue: QueueParams = dataclasses.field(
+        default_factory=lambda: QueueParams(world_file='<headless>'))
+    """debris_queue: the target ordering (its apf.* are the planner's, as in the launcher)."""
+    planner: PlannerParams = dataclasses.field(default_factory=PlannerParams)
+    """apf_planner: capture rule and APF tuning."""
+    controller: ControllerParams = dataclasses.field(default_factory=ControllerParams)
+    """nmpc_controller: reference and NMPC tuning."""
 
     def __post_init__(self) -> None:
-        """Check every field; raise ValueError naming the field and the rule."""
-        for name in ('capture_radius_m', 'capture_speed_mps', 'v_cruise_mps', 'a_ref_mps2',
-                     'dt', 'a_max'):
-            value = getattr(self, name)
-            if not is_positive_real(value):
-                raise ValueError(f'MissionParams.{name} must be a finite number > 0, '
-                                 f'got {value!r}')
-        if not is_real(self.max_sim_time_s) or not self.max_sim_time_s >= 0.0:
-            raise ValueError(f'MissionParams.max_sim_time_s must be >= 0 (0 = no limit), '
-                             f'got {self.max_sim_time_s!r}')
-        if not is_real(self.mean_motion_radps) or not self.mean_motion_radps >= 0.0:
-            raise ValueError(f'MissionParams.mean_motion_radps must be >= 0 (0 = not used), '
-                             f'got {self.mean_motion_radps!r}')
-        if not isinstance(self.model, str):
-            raise ValueError(f'MissionParams.model must be a model name, got {self.model!r}')
-        try:  # the model name and the mean-motion rule of the plant
-            make_model(self.model, SUPPORTED_DIMS[0], self.mean_motion_radps)
-        except ValueError as exc:
-            raise ValueError(f'MissionParams.model, mean_motion_radps: {exc}') from None
-        if not isinstance(self.apf, ApfConfig):
-            raise ValueError('MissionParams.apf must be an ApfConfig')
-        if not isinstance(self.nmpc, NmpcConfig):
-            raise ValueError('MissionParams.nmpc must be an NmpcConfig')
-        if abs(self.nmpc.dt - self.dt) > 1e-12:
-            raise ValueError(f'MissionParams.dt ({self.dt} s) must equal nmpc.dt '
-                             f'({self.nmpc.dt} s): one command per simulator step')
+        """One command per simulator step: the control period equals the step."""
+        if abs(self.controller.nmpc.dt - self.sim.dt) > 1e-12:
+            raise ConfigError(f'chaser_sim dt ({self.sim.dt} s) must equal nmpc_controller '
+                              f'nmpc.dt ({self.controller.nmpc.dt} s): one command per '
+                              f'simulator step')
+        if self.queue.apf != self.planner.apf:
+            raise ConfigError('debris_queue apf.* must be the planner\'s apf.* (the '
+                              'tsp_obstacle costs are the legs the planner flies)')
 
 
 def load_mission_params(path: str | Path | None = None) -> MissionParams:
     """Read the ``node: ros__parameters:`` file the graph uses into :class:`MissionParams`.
 
-    ``path`` defaults to the installed ``mission.yaml`` of the bring-up package.
+    ``path`` defaults to the installed ``mission.yaml`` of the bring-up package. The rules of
+    the nodes apply: unknown sections and parameters are refused (one-line ``ConfigError``
+    naming the file, node and parameter), values are checked by the node dataclasses.
     """
     path = Path(path) if path is not None else config_file(MISSION_PARAMS)
     try:
         data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
     except OSError as exc:
-        raise ValueError(f'{path}: cannot read parameter file: {exc.strerror}') from None
-
-    def section(name: str) -> dict:
-        body = data.get(name, {}) or {}
-        return dict(body.get('ros__parameters', {}) or {})
-
-    sim, queue = section('chaser_sim'), section('debris_queue')
-    planner, ctrl = section('apf_planner'), section('nmpc_controller')
-    defaults = MissionParams()
-    try:
-        apf = ApfConfig(**planner.get('apf', {}))
-        nmpc = NmpcConfig(**ctrl.get('nmpc', {}))
-    except TypeError as exc:  # an unknown key in apf.* or nmpc.*
-        raise ValueError(f'{path}: {exc}') from None
+        raise ConfigError(f'{path}: cannot read parameter file: {exc.strerror}') from None
+    except (yaml.YAMLError, UnicodeDecodeError):
+        raise ConfigError(f'{path}: not a valid YAML parameter file') from None
+    if not isinstance(data, Mapping):
+        raise ConfigError(f'{path}: must map node names to {{ros__parameters: ...}}')
+    sections = {}
+    for name, body in data.items():
+        if name not in NODE_SECTIONS + OTHER_SECTIONS:
+            raise ConfigError(f'{path}: {name}: unknown node name (known: '
+                              f'{", ".join(NODE_SECTIONS + OTHER_SECTIONS)})')
+        params = body.get('ros__parameters') if isinstance(body, Mapping) else None
+        if not isinstance(params, Mapping) or set(body) != {'ros__parameters'}:
+            raise ConfigError(f'{path}: {name}: must contain exactly ros__parameters: '
+                              f'{{name: value}}')
+        for key in DERIVED.get(name, ()):
+            if key in params:
+                raise ConfigError(f'{path}: {name}: {key} is derived from the world file: '
+                                  f'remove it from the file')
+        sections[name] = dict(params)
+    planner = from_mapping(PlannerParams, sections.get('apf_planner', {}),
+                           f'{path}: apf_planner: ')
+    queue_section = dict(sections.get('debris_queue', {}), world_file='<headless>')
+    if 'apf' in queue_section or any(k.startswith('apf.') for k in queue_section):
+        raise ConfigError(f'{path}: debris_queue: apf is copied from apf_planner (one planner '
+                          f'tuning for the legs and the tsp_obstacle costs): remove it')
+    queue = dataclasses.replace(
+        from_mapping(QueueParams, queue_section, f'{path}: debris_queue: '), apf=planner.apf)
     return MissionParams(
-        capture_radius_m=float(planner.get('capture_radius_m', defaults.capture_radius_m)),
-        capture_speed_mps=float(planner.get('capture_speed_mps', defaults.capture_speed_mps)),
-        v_cruise_mps=float(ctrl.get('v_cruise_mps', defaults.v_cruise_mps)),
-        a_ref_mps2=float(ctrl.get('a_ref_mps2', defaults.a_ref_mps2)),
-        dt=float(sim.get('dt', defaults.dt)),
-        a_max=float(sim.get('a_max', defaults.a_max)),
-        model=str(sim.get('model', defaults.model)),
-        mean_motion_radps=float(sim.get('mean_motion_radps', defaults.mean_motion_radps)),
-        max_sim_time_s=float(sim.get('max_sim_time_s', defaults.max_sim_time_s)),
-        ordering=str(queue.get('ordering', defaults.ordering)),
-        apf=apf, nmpc=nmpc)
+        sim=from_mapping(SimParams, sections.get('chaser_sim', {}), f'{path}: chaser_sim: '),
+        queue=queue, planner=planner,
+        controller=from_mapping(ControllerParams, sections.get('nmpc_controller', {}),
+                                f'{path}: nmpc_controller: '))
 
 
 def mission_order(world: World, params: MissionParams) -> list[int]:
-    """The queue node's target order: ``params.ordering`` over the world.
+    """The queue node's target order: ``params.queue.ordering`` over the world.
 
-    ``tsp_obstacle`` plans its edge costs with ``params.apf``, the planner's tuning, as the
-    queue node does with the ``apf.*`` parameters the launcher copies from the planner.
+    ``tsp_obstacle`` plans its edge costs with the planner's tuning, as the queue node does
+    with the ``apf.*`` parameters the launcher copies from the planner.
     """
-    return mission_sequence(world.dock, world.targets, params.ordering,
+    return mission_sequence(world.dock, world.targets, params.queue.ordering,
                             centers=world.obstacle_centers, radii=world.obstacle_radii,
-                            apf_config=params.apf)
+                            apf_config=params.planner.apf)
 
 
-# ---------------------------------------------------------------- pluggable planner / tracker
-
-@dataclass
-class LegPlan:
-    """A planned leg: the path to track, or why there is none."""
-
-    path: np.ndarray | None
-    """Waypoints (K, dim), m, map frame, ending at the goal; None if planning failed."""
-    reason: str = ''
-    """'' on success, else a one-line reason."""
-    used_escape: bool = False
-    """True if the planner needed its local-minimum escape (APF planners)."""
-
-
-class LegPlanner(Protocol):
-    """Plans one leg from the measured position to the goal."""
-
-    def __call__(self, start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
-                 radii: np.ndarray) -> LegPlan:
-        """Return the leg's path (or the reason there is none)."""
-
+# ---------------------------------------------------------------- pluggable tracker
 
 class Tracker(Protocol):
-    """Tracks the current leg: one command per control period."""
+    """Tracks the current leg: one command per control period (``LegController``'s API)."""
 
-    def new_leg(self, path: np.ndarray) -> None:
+    def set_obstacles(self, centers: np.ndarray, radii: np.ndarray) -> None:
+        """Take the keep-out spheres."""
+
+    def adopt_path(self, stamp_ns: int, points: np.ndarray) -> float:
         """Start tracking a new leg."""
 
-    def command(self, x: np.ndarray, u_prev: np.ndarray, centers: np.ndarray,
-                radii: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-        """Return the command (dim,) m/s^2 for state ``x`` and a status dict."""
+    def step(self, stamp_ns: int, x: np.ndarray) -> ControlStep:
+        """The command (dim,) m/s^2 answering state ``x``."""
 
 
-def apf_leg_planner(cfg: ApfConfig) -> Callable[..., LegPlan]:
-    """The planner node's leg planning: ``plan_leg`` plus its final clearance check."""
-    def plan(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
-             radii: np.ndarray) -> LegPlan:
-        try:
-            result = plan_leg(start, goal, centers, radii, cfg)
-        except ValueError as exc:
-            return LegPlan(None, str(exc))
-        if not result.reached:
-            return LegPlan(None, result.reason)
-        if not path_is_clear(result.path, centers, radii, 0.0):
-            return LegPlan(None, 'planned path enters an obstacle (rejected)')
-        return LegPlan(result.path, '', bool(result.used_escape))
-    return plan
-
-
-class NmpcTracker:
-    """The NMPC node's control step: PathReference horizon + NmpcSolver.solve."""
-
-    def __init__(self, params: MissionParams, dim: int,
-                 solver: NmpcSolver | None = None) -> None:
-        self.params = params
-        self.solver = solver if solver is not None else NmpcSolver(params.nmpc, dim)
-        self.dim = dim
-        self.reference: PathReference | None = None
-
-    def new_leg(self, path: np.ndarray) -> None:
-        """A new path: a new reference (the solver keeps its warm start, as in the node)."""
-        self.reference = PathReference(path, self.params.v_cruise_mps, self.params.a_ref_mps2)
-
-    def command(self, x: np.ndarray, u_prev: np.ndarray, centers: np.ndarray,
-                radii: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-        """One NMPC step; the status carries the node's ``/nmpc/status`` values."""
-        cfg, d = self.params.nmpc, self.dim
-        ref_pos, ref_vel = self.reference.horizon(x[:d], cfg.horizon, cfg.dt,
-                                                  velocity=x[d:])
-        result = self.solver.solve(x, u_prev, ref_pos, ref_vel, centers, radii)
-        return result.u, {'solve_ms': result.solve_time_s * 1e3,
-                          'iterations': result.iterations, 'solver_status': result.status,
-                          'fallback': result.fallback, 'max_slack_m': float(result.max_slack_m)}
+def mission_controller(params: MissionParams, dim: int,
+                       solver: NmpcSolver | None = None) -> LegController:
+    """The NMPC node's controller for ``params`` (a given ``solver`` is reused as is)."""
+    c = params.controller
+    return LegController(c.nmpc, dim, c.v_cruise_mps, c.a_ref_mps2, solver)
 
 
 class PdTracker:
@@ -257,18 +192,22 @@ class PdTracker:
         self.kp, self.kd = float(kp), float(kd)
         self.reference: PathReference | None = None
 
-    def new_leg(self, path: np.ndarray) -> None:
-        """A new path: a new reference."""
-        self.reference = PathReference(path, self.params.v_cruise_mps, self.params.a_ref_mps2)
+    def set_obstacles(self, centers: np.ndarray, radii: np.ndarray) -> None:
+        """No obstacle knowledge."""
 
-    def command(self, x: np.ndarray, u_prev: np.ndarray, centers: np.ndarray,
-                radii: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+    def adopt_path(self, stamp_ns: int, points: np.ndarray) -> float:
+        """A new path: a new reference."""
+        c = self.params.controller
+        self.reference = PathReference(points, c.v_cruise_mps, c.a_ref_mps2)
+        return float('nan')
+
+    def step(self, stamp_ns: int, x: np.ndarray) -> ControlStep:
         """One PD step."""
-        d, dt = self.dim, self.params.dt
+        d, dt = self.dim, self.params.sim.dt
         ref_pos, ref_vel = self.reference.horizon(x[:d], 2, dt, velocity=x[d:])
         a_ff = (ref_vel[1] - ref_vel[0]) / dt
         u = a_ff + self.kp * (ref_pos[0] - x[:d]) + self.kd * (ref_vel[0] - x[d:])
-        return np.clip(u, -self.params.a_max, self.params.a_max), {}
+        return ControlStep(np.clip(u, -self.params.sim.a_max, self.params.sim.a_max), None)
 
 
 # ---------------------------------------------------------------- the loop
@@ -303,8 +242,10 @@ class Flight:
     """Sample index of each capture (target visited, or the dock at the end)."""
     ctrl_s: np.ndarray
     """(K,), s: wall time of each control step (reference + controller)."""
-    ctrl_status: list[dict[str, Any]]
-    """Per control step: the controller's status values (NMPC: solve_ms, fallback, ...)."""
+    ctrl_steps: list[ControlStep]
+    """Per control step: the command and the solver's result (None for the PD tracker)."""
+    statuses: list[tuple[int, MissionStatus]]
+    """The supervisor's status at the first sample and wherever it changed: (sample, status)."""
     state: str
     """Final planner state: COMPLETE, FAILED or TIMEOUT."""
     reason: str
@@ -344,14 +285,29 @@ class Flight:
         return out
 
 
+class _TimedPlanner:
+    """A leg planner that records the wall time of every call."""
+
+    def __init__(self, planner: LegPlanner) -> None:
+        self.planner = planner
+        self.seconds: list[float] = []
+
+    def __call__(self, start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
+                 radii: np.ndarray) -> LegPlan:
+        wall0 = time.perf_counter()
+        plan = self.planner(start, goal, centers, radii)
+        self.seconds.append(time.perf_counter() - wall0)
+        return plan
+
+
 def fly_mission(world: World, params: MissionParams | None = None, *,
                 order: list[int] | None = None, planner: LegPlanner | None = None,
                 tracker: Tracker | None = None) -> Flight:
-    """Fly ``world`` headless; defaults are the mission graph (plan_leg + NMPC).
+    """Fly ``world`` headless; defaults are the mission graph (ApfLegPlanner + NMPC).
 
-    ``order`` (target indices) defaults to :func:`mission_order` (``params.ordering``, as the
-    queue node orders); ``planner`` to :func:`apf_leg_planner` of ``params.apf``; ``tracker``
-    to a fresh :class:`NmpcTracker` (one solver per mission, as one node per mission).
+    ``order`` (target indices) defaults to :func:`mission_order` (the queue node's ordering);
+    ``planner`` to the planner node's :class:`ApfLegPlanner`; ``tracker`` to a fresh
+    :func:`mission_controller` (one solver per mission, as one node per mission).
     """
     params = params if params is not None else load_mission_params()
     if not isinstance(world, World):
@@ -362,88 +318,88 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
     order = [int(i) for i in order]
     if sorted(order) != list(range(len(world.targets))):
         raise ValueError(f'order must visit every target index once, got {order}')
-    planner = planner if planner is not None else apf_leg_planner(params.apf)
-    tracker = tracker if tracker is not None else NmpcTracker(params, dim)
+    timed = _TimedPlanner(planner if planner is not None else ApfLegPlanner(params.planner.apf))
+    tracker = tracker if tracker is not None else mission_controller(params, dim)
     centers, radii = world.obstacle_centers, world.obstacle_radii
     tour = np.vstack([world.dock, world.targets[order], world.dock])
-    n_legs = len(tour) - 1
-    plant = make_model(params.model, dim, params.mean_motion_radps)
-    sim = ChaserSimulator(plant, params.dt, params.a_max,
+    supervisor = MissionSupervisor(timed, params.planner.capture_radius_m,
+                                   params.planner.capture_speed_mps, dim)
+    supervisor.set_tour(tour)
+    supervisor.set_obstacles(centers, radii)
+    tracker.set_obstacles(centers, radii)
+    sim_params = params.sim
+    plant = make_model(sim_params.model, dim, sim_params.mean_motion_radps)
+    sim = ChaserSimulator(plant, sim_params.dt, sim_params.a_max,
                           np.concatenate([world.dock, np.zeros(dim)]))
-    max_ns = int(round(params.max_sim_time_s * NS_PER_S))
+    max_ns = int(round(sim_params.max_sim_time_s * NS_PER_S))
 
     ts, xs, odom_wall = [], [], []
-    cmd_t, cmd_u, cmd_wall, ctrl_s, ctrl_status = [], [], [], [], []
-    legs, leg_plan_s, plan_idx, leg_escape, capture_idx = [], [], [], [], []
-    leg, active, state, reason = 0, False, STATE_WAITING, ''
-    u_prev = np.zeros(dim)
+    cmd_t, cmd_u, cmd_wall, ctrl_s, ctrl_steps = [], [], [], [], []
+    legs, plan_idx, leg_escape, capture_idx, statuses = [], [], [], [], []
+    state, reason = supervisor.state, ''
     while True:
         k = len(ts)
         x = sim.x.copy()
-        ts.append(sim.t_ns / NS_PER_S)
+        stamp_ns = sim.t_ns
+        ts.append(stamp_ns / NS_PER_S)
         xs.append(x)
         odom_wall.append(time.perf_counter_ns())
-        pos, vel = x[:dim], x[dim:]
-        # -- planner step (planner_node._advance_mission)
-        if active:
-            goal = tour[leg + 1]
-            if captured(pos, vel, goal, params.capture_radius_m, params.capture_speed_mps):
-                capture_idx.append(k)
-                leg += 1
-                active = False
-                if leg == n_legs:
-                    state = STATE_COMPLETE
-        if state != STATE_COMPLETE and not active:
-            wall0 = time.perf_counter()
-            plan = planner(pos, tour[leg + 1], centers, radii)
-            leg_plan_s.append(time.perf_counter() - wall0)
+        # -- planner step (what planner_node runs for this sample)
+        obs = supervisor.observe(stamp_ns, x)
+        if obs.capture is not None:
+            capture_idx.append(k)
+        if obs.plan is not None:
             plan_idx.append(k)
-            if plan.path is None:
-                state = STATE_FAILED
-                reason = f'leg {leg} to {goal_label(leg, n_legs)}: {plan.reason}'
-            else:
-                legs.append(np.asarray(plan.path, dtype=float))
-                leg_escape.append(plan.used_escape)
-                tracker.new_leg(legs[-1])
-                active = True
-                state = STATE_EXECUTING
+            if obs.plan.path is not None:
+                legs.append(supervisor.path)
+                leg_escape.append(obs.plan.used_escape)
+                tracker.adopt_path(stamp_ns, supervisor.path)
+        status = supervisor.status(stamp_ns)
+        if not statuses or _changed(statuses[-1][1], status):
+            statuses.append((k, status))
+        state, reason = supervisor.state, supervisor.reason
         if state in TERMINAL_STATES:
             break
         if max_ns > 0 and sim.t_ns >= max_ns:
             state = STATE_TIMEOUT
-            reason = (f'max_sim_time_s {params.max_sim_time_s:g} reached on leg {leg} to '
-                      f'{goal_label(leg, n_legs)}')
+            reason = (f'max_sim_time_s {sim_params.max_sim_time_s:g} reached on leg '
+                      f'{supervisor.leg} to {supervisor.goal}')
             break
-        # -- controller step (nmpc_node._control_step)
+        # -- controller step (what nmpc_node runs for this sample)
         wall0 = time.perf_counter()
-        u, status = tracker.command(x, u_prev, centers, radii)
+        step = tracker.step(stamp_ns, x)
         ctrl_s.append(time.perf_counter() - wall0)
         cmd_wall.append(time.perf_counter_ns())
-        u = np.asarray(u, dtype=float)
-        u_prev = u
         cmd_t.append(ts[-1])
-        cmd_u.append(u.copy())
-        ctrl_status.append(status)
-        # -- simulator step (sim_node._advance)
-        sim.step(u)
-    visited = min(leg, max(n_legs - 1, 0))
+        cmd_u.append(np.array(step.u, dtype=float))
+        ctrl_steps.append(step)
+        # -- simulator step (what sim_node runs)
+        sim.step(step.u)
     return Flight(
         world=world, order=order, tour=tour, t=np.array(ts), x=np.array(xs),
         cmd_t=np.array(cmd_t), cmd_u=np.array(cmd_u).reshape(-1, dim), legs=legs,
-        leg_plan_s=leg_plan_s, plan_idx=plan_idx, leg_used_escape=leg_escape,
-        capture_idx=capture_idx, ctrl_s=np.array(ctrl_s), ctrl_status=ctrl_status,
-        state=state, reason=reason, targets_visited=int(visited),
+        leg_plan_s=timed.seconds, plan_idx=plan_idx, leg_used_escape=leg_escape,
+        capture_idx=capture_idx, ctrl_s=np.array(ctrl_s), ctrl_steps=ctrl_steps,
+        statuses=statuses, state=state, reason=reason,
+        targets_visited=supervisor.status(0).targets_visited,
         odom_wall_ns=np.array(odom_wall, dtype=np.int64),
         cmd_wall_ns=np.array(cmd_wall, dtype=np.int64), terminal_wall_ns=time.perf_counter_ns())
+
+
+def _changed(a: MissionStatus, b: MissionStatus) -> bool:
+    """True if two statuses differ in more than the odometry stamp they answer."""
+    return dataclasses.replace(a, odom_stamp=b.odom_stamp) != b
 
 
 # ---------------------------------------------------------------- metrics
 
 def flight_recording(flight: Flight, capture_radius_m: float) -> Recording:
-    """The :class:`metrics.Recording` a graph run of this flight would have recorded."""
+    """The ``Recording`` a graph run of this flight would have recorded.
+
+    The ``/mission/status`` samples are the supervisor's statuses where they changed, and the
+    last one (a TIMEOUT is recorded as FAILED, the state the graph would publish).
+    """
     d = flight.dim
-    n_legs = flight.n_legs
-    targets_total = n_legs - 1
     rec = Recording(
         dock=as_xyz(flight.world.dock[None])[0],
         targets=as_xyz(flight.tour[1:-1]),
@@ -455,28 +411,22 @@ def flight_recording(flight: Flight, capture_radius_m: float) -> Recording:
         odom_log_ns=flight.odom_wall_ns.copy(),
         cmd_t=flight.cmd_t.copy(), cmd_a=as_xyz(flight.cmd_u),
         cmd_log_ns=flight.cmd_wall_ns.copy())
-    # /mission/status at the first sample and when the state (or the count) changes
-    events = [(0, STATE_EXECUTING if flight.legs else STATE_WAITING, 0, 0)]
-    for n, k in enumerate(flight.capture_idx, start=1):
-        events.append((k, STATE_EXECUTING, n, min(n, targets_total)))
-    final_state = STATE_FAILED if flight.state == STATE_TIMEOUT else flight.state
-    events.append((len(flight.t) - 1, final_state, len(flight.capture_idx),
-                   flight.targets_visited))
-    for k, st, leg, visited in events:
-        values = {'state': st, 'leg': leg, 'legs_total': n_legs,
-                  'targets_visited': visited, 'targets_total': targets_total,
-                  'capture_radius_m': float(capture_radius_m),
-                  'odom_stamp': int(round(flight.t[k] * NS_PER_S))}
-        log_ns = (flight.terminal_wall_ns if k == len(flight.t) - 1
-                  else int(flight.odom_wall_ns[k]))
-        rec.mission.append(StatusSample(float(flight.t[k]), log_ns, values))
-    for i, status in enumerate(flight.ctrl_status):
-        if not status:
-            continue
-        values = dict(status)
-        values['latency_ms'] = flight.ctrl_s[i] * 1e3
-        rec.nmpc.append(StatusSample(float(flight.cmd_t[i]), int(flight.cmd_wall_ns[i]),
-                                     values))
+    last = len(flight.t) - 1
+    samples = list(flight.statuses)
+    k_final, final = samples[-1]
+    if flight.state == STATE_TIMEOUT or k_final != last:
+        state = STATE_FAILED if flight.state == STATE_TIMEOUT else final.state
+        samples.append((last, dataclasses.replace(
+            final, state=state, odom_stamp=int(round(flight.t[last] * NS_PER_S)))))
+    for k, status in samples:
+        status = dataclasses.replace(status, capture_radius_m=float(capture_radius_m))
+        log_ns = flight.terminal_wall_ns if k == last else int(flight.odom_wall_ns[k])
+        rec.mission.append(StatusSample(float(flight.t[k]), log_ns, status.to_values()))
+    for i, step in enumerate(flight.ctrl_steps):
+        status = step.status(latency_ms=flight.ctrl_s[i] * 1e3, sync_wait_ms=0.0)
+        if status is not None:
+            rec.nmpc.append(StatusSample(float(flight.cmd_t[i]), int(flight.cmd_wall_ns[i]),
+                                         status.to_values()))
     return rec
 
 
@@ -500,18 +450,8 @@ def flight_metrics(flight: Flight, capture_radius_m: float) -> dict:
     return metrics
 
 
-def as_xyz(points: np.ndarray) -> np.ndarray:
-    """Return points (n, 2 or 3) as (n, 3), z = 0 for 2D (the graph's messages are 3D)."""
-    pts = np.asarray(points, dtype=float)
-    pts = pts.reshape(len(pts), -1) if pts.size else np.zeros((0, 3))
-    out = np.zeros((len(pts), 3))
-    out[:, :pts.shape[1]] = pts
-    return out
-
-
 __all__ = [
     'MissionParams', 'load_mission_params', 'LegPlan', 'LegPlanner', 'Tracker',
-    'mission_order', 'apf_leg_planner', 'NmpcTracker', 'PdTracker', 'Flight', 'fly_mission',
-    'flight_recording', 'flight_metrics', 'as_xyz', 'STATE_COMPLETE', 'STATE_FAILED',
-    'STATE_TIMEOUT',
+    'mission_order', 'mission_controller', 'PdTracker', 'Flight', 'fly_mission',
+    'flight_recording', 'flight_metrics', 'STATE_COMPLETE', 'STATE_FAILED', 'STATE_TIMEOUT',
 ]

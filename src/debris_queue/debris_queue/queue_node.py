@@ -14,44 +14,46 @@ from __future__ import annotations
 import numpy as np
 from rclpy.node import Node
 
-from apf_planner.apf import ApfConfig
+from geometry_msgs.msg import PoseArray
+from visualization_msgs.msg import MarkerArray
+
+from debris_core import topics
+from debris_core.config import ConfigError
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
 from debris_core.world import load_world
-from debris_queue.ordering import mission_sequence, ORDERING_METHODS
-from geometry_msgs.msg import PoseArray
-from visualization_msgs.msg import MarkerArray
+from debris_queue.ordering import mission_sequence
+from debris_queue.params import QueueParams
+
+NODE_NAME = 'debris_queue'
 
 
 class QueueNode(Node):
     """Orders the targets of a world file (paper Algorithm 1) and latches the world."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('debris_queue', **kwargs)
-        self.world_file = self.declare_parameter('world_file', '').value
-        self.ordering = self.declare_parameter('ordering', 'polygon').value
-        self.dim = self.declare_parameter('dim', 2).value
-        self.apf = declare_config(self, 'apf', ApfConfig)  # tsp_obstacle edge costs
+        super().__init__(NODE_NAME, **kwargs)
+        self.params = declare_config(self, '', QueueParams)
         reject_unknown_parameters(self)
-        if not self.world_file:
-            raise ValueError('parameter world_file: required (path of the world YAML)')
-        if self.ordering not in ORDERING_METHODS:
-            raise ValueError(f'parameter ordering: must be one of {list(ORDERING_METHODS)}, '
-                             f'got {self.ordering!r}')
-        self.world = load_world(self.world_file)
-        if self.world.dim != self.dim:
-            raise ValueError(f'{self.world_file}: world is {self.world.dim}D but parameter dim '
-                             f'is {self.dim}')
-        order = mission_sequence(self.world.dock, self.world.targets, self.ordering,
-                                 centers=self.world.obstacle_centers,
-                                 radii=self.world.obstacle_radii, apf_config=self.apf)
+        p = self.params
+        self.world_file = p.world_file
+        self.world = load_world(p.world_file)
+        if self.world.dim != p.dim:
+            raise ConfigError(f'{p.world_file}: world is {self.world.dim}D but parameter dim '
+                              f'is {p.dim}')
+        try:
+            order = mission_sequence(self.world.dock, self.world.targets, p.ordering,
+                                     centers=self.world.obstacle_centers,
+                                     radii=self.world.obstacle_radii, apf_config=p.apf)
+        except ValueError as exc:  # e.g. polygon ordering of a 3D world
+            raise ConfigError(f'{p.world_file}: ordering {p.ordering}: {exc}') from None
         self.order = order
         tour = np.vstack([self.world.dock, self.world.targets[order], self.world.dock])
 
-        self.targets_pub = self.create_publisher(PoseArray, contract.TARGETS_TOPIC,
+        self.targets_pub = self.create_publisher(PoseArray, topics.TARGETS_TOPIC,
                                                  contract.LATCHED_QOS)
-        self.obstacles_pub = self.create_publisher(MarkerArray, contract.OBSTACLES_TOPIC,
+        self.obstacles_pub = self.create_publisher(MarkerArray, topics.OBSTACLES_TOPIC,
                                                    contract.LATCHED_QOS)
         stamp = self.get_clock().now().to_msg()
         self.targets_msg = convert.pose_array_msg(tour, stamp, self.world.frame_id)
@@ -63,12 +65,12 @@ class QueueNode(Node):
         names = ' -> '.join(['dock'] + [self.world.target_names[i] for i in order] + ['dock'])
         self.get_logger().info(
             f'{self.world_file}: {len(order)} targets, {len(self.world.obstacle_radii)} '
-            f'obstacles, {self.ordering} order: {names}')
+            f'obstacles, {p.ordering} order: {names}')
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the queue node."""
-    return run_node(QueueNode, 'debris_queue', args)
+    return run_node(QueueNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

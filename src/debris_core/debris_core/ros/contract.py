@@ -1,52 +1,39 @@
-"""The topic contract of the mission graph: default names and QoS profiles (see README).
+"""The QoS profiles of the topic contract (README), every policy spelled out.
 
-Every name here is a default; each node takes its topics as relative-free absolute names that
-users remap with ``--ros-args -r /chaser/odom:=/fc/nav/odom``.
+Topic names, types, status names and states are ROS-free and live in
+:mod:`debris_core.topics`; they are re-exported here for the ROS layer's convenience.
 """
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.duration import Duration
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
 
-# /mission/status states, defined once in the ROS-free core and part of the contract.
-from debris_core.mission import (STATE_COMPLETE, STATE_EXECUTING, STATE_FAILED,  # noqa: F401
-                                 STATE_PLANNING, STATE_WAITING)
+from debris_core.topics import (  # noqa: F401
+    ACCEL_CMD_TOPIC, CLOCK_TOPIC, DIAGNOSTICS_TOPIC, MISSION_STATUS_TOPIC, NMPC_STATUS_TOPIC,
+    OBSTACLES_TOPIC, ODOM_TOPIC, PATH_TOPIC, STATE_COMPLETE, STATE_EXECUTING, STATE_FAILED,
+    STATE_PLANNING, STATE_WAITING, TARGETS_TOPIC, TOPIC_TYPES)
 
-TARGETS_TOPIC = '/debris/targets'      # geometry_msgs/PoseArray, dock first and last
-OBSTACLES_TOPIC = '/debris/obstacles'  # visualization_msgs/MarkerArray, SPHERE, scale = diameter
-PATH_TOPIC = '/planner/path'           # nav_msgs/Path, one leg
-ODOM_TOPIC = '/chaser/odom'            # nav_msgs/Odometry, frame map, child chaser
-ACCEL_CMD_TOPIC = '/chaser/accel_cmd'  # geometry_msgs/AccelStamped, map frame, m/s^2
-MISSION_STATUS_TOPIC = '/mission/status'  # diagnostic_msgs/DiagnosticArray
-NMPC_STATUS_TOPIC = '/nmpc/status'     # diagnostic_msgs/DiagnosticArray, one per control step
-CLOCK_TOPIC = '/clock'                 # rosgraph_msgs/Clock
+_UNSET = Duration(nanoseconds=0)  # RMW_DURATION_DEFAULT: deadline/lifespan/lease unspecified
 
-# The message type of every topic of the graph (the recorder's defaults, the replay's
-# controller outputs), as rosbag2 names them.
-TOPIC_TYPES = {
-    TARGETS_TOPIC: 'geometry_msgs/msg/PoseArray',
-    OBSTACLES_TOPIC: 'visualization_msgs/msg/MarkerArray',
-    PATH_TOPIC: 'nav_msgs/msg/Path',
-    ODOM_TOPIC: 'nav_msgs/msg/Odometry',
-    ACCEL_CMD_TOPIC: 'geometry_msgs/msg/AccelStamped',
-    MISSION_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
-    NMPC_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
-    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
-}
+
+def _profile(reliability: ReliabilityPolicy, durability: DurabilityPolicy,
+             depth: int) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+                      durability=durability, deadline=_UNSET, lifespan=_UNSET,
+                      liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
+                      liveliness_lease_duration=_UNSET)
+
 
 # World description and plans: late joiners (a restarted node, the recorder) get the last one.
-LATCHED_QOS = QoSProfile(durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST, depth=1)
+LATCHED_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL, 1)
 # Streams: odometry, commands, per-step controller status.
-STREAM_QOS = QoSProfile(durability=DurabilityPolicy.VOLATILE,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        history=HistoryPolicy.KEEP_LAST, depth=10)
+STREAM_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 10)
 # Odometry subscriptions accept best-effort publishers (a flight computer's navigation filter)
 # as well as reliable ones: a best-effort subscription matches both.
-SENSOR_QOS = QoSProfile(durability=DurabilityPolicy.VOLATILE,
-                        reliability=ReliabilityPolicy.BEST_EFFORT,
-                        history=HistoryPolicy.KEEP_LAST, depth=10)
+SENSOR_QOS = _profile(ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE, 10)
 # /clock as rclpy's TimeSource subscribes to it (best effort, depth 1) matches a reliable writer.
-CLOCK_QOS = QoSProfile(durability=DurabilityPolicy.VOLATILE,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       history=HistoryPolicy.KEEP_LAST, depth=1)
+CLOCK_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 1)
 
-DIAGNOSTICS_TOPIC = '/diagnostics'     # diagnostic_msgs/DiagnosticArray, ROS convention, 1 Hz
+
+def odom_qos(reliability: str) -> QoSProfile:
+    """The odometry subscription profile of ``odom_reliability`` ('reliable', 'best_effort')."""
+    return STREAM_QOS if reliability == 'reliable' else SENSOR_QOS

@@ -5,7 +5,6 @@ on non-finite or inconsistent content, so a node can reject a bad message in one
 """
 from __future__ import annotations
 
-import math
 from typing import Mapping
 
 from builtin_interfaces.msg import Time
@@ -15,17 +14,19 @@ from nav_msgs.msg import Odometry, Path
 import numpy as np
 from visualization_msgs.msg import Marker, MarkerArray
 
-OBSTACLE_NAMESPACE = 'obstacles'
+from debris_core.geometry import xyz
+from debris_core.topics import OBSTACLE_NAMESPACE
+from debris_core.units import NS_PER_S
 
 
 def time_msg(t_s: float) -> Time:
     """Return a ``builtin_interfaces/Time`` for ``t_s`` seconds (non-negative)."""
-    return time_msg_ns(int(round(t_s * 1e9)))
+    return time_msg_ns(int(round(t_s * NS_PER_S)))
 
 
 def time_msg_ns(t_ns: int) -> Time:
     """Return a ``builtin_interfaces/Time`` for integer nanoseconds (exact, no float)."""
-    return Time(sec=int(t_ns) // 1_000_000_000, nanosec=int(t_ns) % 1_000_000_000)
+    return Time(sec=int(t_ns) // NS_PER_S, nanosec=int(t_ns) % NS_PER_S)
 
 
 def time_s(stamp: Time) -> float:
@@ -35,12 +36,7 @@ def time_s(stamp: Time) -> float:
 
 def time_ns(stamp: Time) -> int:
     """Return a ``builtin_interfaces/Time`` in integer nanoseconds (exact)."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def _pad3(v: np.ndarray) -> tuple[float, float, float]:
-    v = np.asarray(v, dtype=float).ravel()
-    return (float(v[0]), float(v[1]), float(v[2]) if v.shape[0] > 2 else 0.0)
+    return stamp.sec * NS_PER_S + stamp.nanosec
 
 
 def _finite(values: np.ndarray, what: str) -> np.ndarray:
@@ -56,8 +52,8 @@ def odom_msg(x: np.ndarray, dim: int, stamp: Time, frame_id: str,
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
-    px, py, pz = _pad3(x[:dim])
-    vx, vy, vz = _pad3(x[dim:2 * dim])
+    px, py, pz = xyz(x[:dim])
+    vx, vy, vz = xyz(x[dim:2 * dim])
     msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = px, py, pz
     msg.pose.pose.orientation.w = 1.0
     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = vx, vy, vz
@@ -72,27 +68,13 @@ def state_from_odom(msg: Odometry, dim: int) -> np.ndarray:
     return _finite(x, 'odometry')
 
 
-def check_state_limits(x: np.ndarray, dim: int, max_position_m: float,
-                       max_speed_mps: float) -> np.ndarray:
-    """Reject an absurd state (a navigation-filter glitch): ``ValueError`` naming the limit."""
-    p_norm = float(np.linalg.norm(x[:dim]))
-    v_norm = float(np.linalg.norm(x[dim:2 * dim]))
-    if p_norm > max_position_m:
-        raise ValueError(f'odometry |position| {p_norm:.3g} m exceeds max_position_m '
-                         f'{max_position_m:g}')
-    if v_norm > max_speed_mps:
-        raise ValueError(f'odometry speed {v_norm:.3g} m/s exceeds max_speed_mps '
-                         f'{max_speed_mps:g}')
-    return x
-
-
 def accel_msg(u: np.ndarray, stamp: Time, frame_id: str) -> AccelStamped:
     """Build an AccelStamped command (m/s^2, ``frame_id``) from a finite vector."""
     u = _finite(np.asarray(u, dtype=float), 'acceleration command')
     msg = AccelStamped()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z = _pad3(u)
+    msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z = xyz(u)
     return msg
 
 
@@ -109,7 +91,7 @@ def pose_array_msg(points: np.ndarray, stamp: Time, frame_id: str) -> PoseArray:
     msg.header.frame_id = frame_id
     for p in np.asarray(points, dtype=float):
         pose = Pose()
-        pose.position.x, pose.position.y, pose.position.z = _pad3(p)
+        pose.position.x, pose.position.y, pose.position.z = xyz(p)
         pose.orientation.w = 1.0
         msg.poses.append(pose)
     return msg
@@ -134,7 +116,7 @@ def obstacle_markers_msg(centers: np.ndarray, radii: np.ndarray, names: tuple[st
         m.id = i
         m.type = Marker.SPHERE
         m.action = Marker.ADD
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = _pad3(c)
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = xyz(c)
         m.pose.orientation.w = 1.0
         m.scale.x = m.scale.y = m.scale.z = float(2.0 * r)
         m.color.r, m.color.g, m.color.b, m.color.a = 0.6, 0.6, 0.6, 0.8
@@ -167,7 +149,7 @@ def path_msg(points: np.ndarray, stamp: Time, frame_id: str) -> Path:
     for p in np.asarray(points, dtype=float):
         ps = PoseStamped()
         ps.header = msg.header
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = _pad3(p)
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = xyz(p)
         ps.pose.orientation.w = 1.0
         msg.poses.append(ps)
     return msg
@@ -199,14 +181,3 @@ def diagnostic_values(msg: DiagnosticArray, name: str) -> dict[str, str] | None:
         if status.name == name:
             return {kv.key: kv.value for kv in status.values}
     return None
-
-
-def float_value(values: Mapping[str, str], key: str) -> float:
-    """Parse a float diagnostic value; ``ValueError`` naming the key if missing or bad."""
-    try:
-        v = float(values[key])
-    except (KeyError, ValueError):
-        raise ValueError(f'diagnostic value {key!r} missing or not a number') from None
-    if not math.isfinite(v):
-        raise ValueError(f'diagnostic value {key!r} is not finite')
-    return v

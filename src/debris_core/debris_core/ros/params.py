@@ -1,51 +1,76 @@
-"""Declare a tuning dataclass as ROS parameters, one parameter per field.
+"""Declare a configuration dataclass as ROS parameters, one parameter per field.
 
-``declare_config(node, 'apf', ApfConfig)`` declares ``apf.step_size``, ``apf.max_steps``, ...
-with the dataclass defaults, so the parameter types are the field types (a YAML value of the
-wrong type is rejected by rclpy), and builds the dataclass, whose ``__post_init__`` validates
-the values in one place. Errors name the parameter. Fields whose default is None or a dict
-have no ROS parameter type and are not exposed (the dataclass default applies).
+``declare_config(node, '', PlannerParams)`` declares every field of the dataclass (nested
+groups as ``apf.step_size``, ...; see :mod:`debris_core.config`) with its default, a
+``ParameterDescriptor`` (the field's docstring as description, its range, read-only unless
+the field is ``dynamic``), and builds the dataclass from the values, whose checks then run in
+one place. The parameter types are the default's types, so a YAML value of the wrong type is
+rejected by rclpy; errors name the parameter.
 """
 from __future__ import annotations
 
-import dataclasses
 from typing import Type, TypeVar
 
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
+from debris_core.config import build, ConfigError, Parameter, parameters
+
 T = TypeVar('T')
+
+
+def descriptor(param: Parameter) -> ParameterDescriptor:
+    """The ``ParameterDescriptor`` of one configuration parameter."""
+    desc = ParameterDescriptor(name=param.name, description=param.description,
+                               read_only=not param.info.dynamic)
+    if param.info.choices is not None:
+        desc.additional_constraints = f'one of {", ".join(map(str, param.info.choices))}'
+    if param.info.range is not None:
+        low, high = param.info.range
+        sample = param.default[0] if isinstance(param.default, list) and param.default \
+            else param.default
+        if isinstance(sample, bool):
+            pass
+        elif isinstance(sample, int):
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+        elif isinstance(sample, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=low, to_value=high,
+                                                            step=0.0)]
+    return desc
 
 
 def declare_config(node: Node, prefix: str, cls: Type[T]) -> T:
     """Declare one parameter per field of dataclass ``cls`` under ``prefix`` and build it.
 
     An empty ``prefix`` declares the fields as top-level parameters (``name``, not ``.name``).
+    A value the dataclass refuses is a :class:`~debris_core.config.ConfigError` naming the
+    parameter.
     """
     values = {}
-    for field in dataclasses.fields(cls):
-        if not field.init:
-            continue
-        if field.default is not dataclasses.MISSING:
-            default = field.default
-        elif field.default_factory is not dataclasses.MISSING:
-            default = field.default_factory()
-        else:
-            raise TypeError(f'{cls.__name__}.{field.name} needs a default to be a parameter')
-        if default is None or isinstance(default, dict):
-            continue  # no ROS parameter type for None or a mapping: not exposed, default kept
-        if isinstance(default, tuple):
-            default = list(default)
-        name = f'{prefix}.{field.name}' if prefix else field.name
-        values[field.name] = node.declare_parameter(name, default).value
-    try:
-        return cls(**values)
-    except ValueError as exc:
-        raise ValueError(f'parameters {prefix}.*: {exc}' if prefix else f'parameter {exc}') \
-            from None
+    for param in parameters(cls, f'{prefix}.' if prefix else ''):
+        try:
+            value = node.declare_parameter(param.name, param.default, descriptor(param)).value
+        except InvalidParameterValueException:  # outside the descriptor's range
+            low, high = param.info.range
+            raise ConfigError(f'parameter {param.name}: must be in [{low:g}, {high:g}], got '
+                              f'{_override(node, param.name)!r}') from None
+        except InvalidParameterTypeException:
+            raise ConfigError(f'parameter {param.name}: must be of the type of its default '
+                              f'{param.default!r} ({type(param.default).__name__}), got '
+                              f'{_override(node, param.name)!r}') from None
+        values[param.path] = value
+    return build(cls, values, f'parameters {prefix}.*: ' if prefix else 'parameter ')
+
+
+def _override(node: Node, name: str) -> object:
+    """The value a parameter file or ``-p`` gave ``name`` (rclpy keeps no public accessor)."""
+    override = getattr(node, '_parameter_overrides', {}).get(name)
+    return None if override is None else override.value
 
 
 def reject_unknown_parameters(node: Node) -> None:
-    """Raise ``ValueError`` if a parameter file or ``-p`` set a parameter the node never declared.
+    """Raise ``ConfigError`` if a parameter file or ``-p`` set a parameter the node never declared.
 
     rclpy silently ignores overrides of undeclared parameters, so a typo in a YAML file
     (``a_maxx: 0.3``) would fly with the default. The overrides are read from rclpy's node
@@ -54,5 +79,5 @@ def reject_unknown_parameters(node: Node) -> None:
     overrides = getattr(node, '_parameter_overrides', {})
     unknown = sorted(set(overrides) - set(node._parameters))
     if unknown:
-        raise ValueError(f'parameter {unknown[0]}: unknown to node {node.get_name()!r} '
-                         f'(typo? declared: {", ".join(sorted(node._parameters))})')
+        raise ConfigError(f'parameter {unknown[0]}: unknown to node {node.get_name()!r} '
+                          f'(typo? declared: {", ".join(sorted(node._parameters))})')

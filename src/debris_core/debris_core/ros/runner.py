@@ -1,8 +1,9 @@
 """The one ``main()`` every executable of the graph uses (rclpy Jazzy conventions).
 
-A node constructor raises ``ValueError`` (or rclpy's parameter exceptions) for a user mistake:
-a bad parameter or world file. That is reported as one line on stderr and exit status 2,
-never as a traceback; the process exits 0 after a normal shutdown (SIGINT, SIGTERM).
+A node constructor raises :class:`~debris_core.config.ConfigError` (or rclpy's parameter
+exceptions) for a user mistake: a bad parameter or world file. That is reported as one line on
+stderr and exit status 2, never as a traceback; any other exception is a bug and keeps its
+traceback. The process exits 0 after a normal shutdown (SIGINT, SIGTERM).
 
 Signals: rclpy's own handlers shut the context down from inside the signal handler, which can
 abort a message take half-way (``RuntimeError`` from the middleware) and leaves no chance to
@@ -29,8 +30,10 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from debris_core.config import ConfigError
+
 EXIT_CONFIG_ERROR = 2
-USER_ERRORS = (ValueError, ParameterException, InvalidParameterTypeException,
+USER_ERRORS = (ConfigError, ParameterException, InvalidParameterTypeException,
                InvalidParameterValueException)
 
 

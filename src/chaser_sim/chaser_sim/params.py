@@ -1,0 +1,65 @@
+"""Parameters of the simulator node (one dataclass; the defaults are defined here once)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+from debris_core.config import ConfigError, setting
+from debris_core.dynamics import make_model, SUPPORTED_DIMS
+
+MODES = ('lockstep', 'realtime')
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """The ``chaser_sim`` node's parameters (SI units; frames by name)."""
+
+    dim: int = setting(2, choices=SUPPORTED_DIMS)
+    """Spatial axes of the world: 2 (x-y plane) or 3."""
+    model: str = 'double_integrator'
+    """Plant model: double_integrator or clohessy_wiltshire (debris_core.dynamics)."""
+    mean_motion_radps: float = setting(0.0, range=(0.0, 1.0))
+    """rad/s, mean motion of the reference orbit (clohessy_wiltshire; 0 = not used)."""
+    dt: float = setting(0.1, range=(0.0, 3600.0))
+    """s, integration step (= the NMPC's control period nmpc.dt)."""
+    a_max: float = setting(0.2, range=(0.0, 1.0e3))
+    """m/s^2 per axis, thruster saturation of the plant."""
+    mode: str = setting('lockstep', choices=MODES)
+    """lockstep: step when the command answering the odometry arrived; realtime: wall timer."""
+    initial_position: tuple[float, ...] = (0.0, 0.0)
+    """m, initial position in the world frame (the launcher sets the world's dock)."""
+    initial_velocity: tuple[float, ...] = (0.0, 0.0)
+    """m/s, initial velocity in the world frame."""
+    lockstep_timeout_s: float = setting(2.0, range=(0.0, 3600.0))
+    """s wall, lockstep: step anyway with the held command if none answered within this."""
+    command_timeout_s: float = setting(0.5, range=(0.0, 3600.0))
+    """s sim, a command older than this is not applied (thrusters off)."""
+    min_odom_subscribers: int = setting(1, range=(0, 1000))
+    """Lockstep: the clock starts once this many odometry subscribers are matched."""
+    min_clock_subscribers: int = setting(0, range=(0, 1000))
+    """Lockstep: ... and this many /clock subscribers."""
+    start_resend_period_s: float = setting(0.5, range=(0.0, 3600.0))
+    """s wall, before the first command the initial odometry is re-sent this often."""
+    max_sim_time_s: float = setting(0.0, range=(0.0, 1.0e9))
+    """s sim, the simulation stops here (0 = no limit)."""
+    frame_id: str = 'map'
+    """World frame of the odometry (REP 105 map, or lvlh in orbit)."""
+    child_frame_id: str = 'chaser'
+    """Body frame of the chaser (Odometry.child_frame_id)."""
+
+    def __post_init__(self) -> None:
+        """Check the values that the ranges cannot express (one-line ConfigError)."""
+        for name in ('dt', 'a_max', 'lockstep_timeout_s', 'command_timeout_s',
+                     'start_resend_period_s'):
+            value = getattr(self, name)
+            if not value > 0.0:
+                raise ConfigError(f'{name}: must be a finite number > 0, got {value!r}')
+        for name in ('initial_position', 'initial_velocity'):
+            value = list(getattr(self, name))
+            if len(value) != self.dim or not all(
+                    isinstance(v, (int, float)) and math.isfinite(v) for v in value):
+                raise ConfigError(f'{name}: must be {self.dim} finite numbers, got {value}')
+        try:
+            make_model(self.model, self.dim, self.mean_motion_radps)
+        except ValueError as exc:
+            raise ConfigError(f'model, mean_motion_radps: {exc}') from None

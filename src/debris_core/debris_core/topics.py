@@ -1,0 +1,47 @@
+"""The topic contract of the mission graph without ROS: names, types, status names and states.
+
+Every name is a default that users remap (``--ros-args -r /chaser/odom:=/fc/nav/odom``). The
+QoS profiles of the contract are ROS objects and live in :mod:`debris_core.ros.contract`; the
+``/mission/status`` and ``/nmpc/status`` key-values are :mod:`debris_core.status`.
+"""
+from __future__ import annotations
+
+TARGETS_TOPIC = '/debris/targets'      # geometry_msgs/PoseArray, dock first and last
+OBSTACLES_TOPIC = '/debris/obstacles'  # visualization_msgs/MarkerArray, SPHERE, scale = diameter
+PATH_TOPIC = '/planner/path'           # nav_msgs/Path, one leg
+ODOM_TOPIC = '/chaser/odom'            # nav_msgs/Odometry, frame map, child chaser
+ACCEL_CMD_TOPIC = '/chaser/accel_cmd'  # geometry_msgs/AccelStamped, map frame, m/s^2
+MISSION_STATUS_TOPIC = '/mission/status'  # diagnostic_msgs/DiagnosticArray, status 'mission'
+NMPC_STATUS_TOPIC = '/nmpc/status'     # diagnostic_msgs/DiagnosticArray, one per control step
+DIAGNOSTICS_TOPIC = '/diagnostics'     # diagnostic_msgs/DiagnosticArray, ROS convention, 1 Hz
+CLOCK_TOPIC = '/clock'                 # rosgraph_msgs/Clock
+
+# The message type of every topic of the graph (the recorder's defaults, the replay's
+# controller outputs), as rosbag2 names them.
+TOPIC_TYPES = {
+    TARGETS_TOPIC: 'geometry_msgs/msg/PoseArray',
+    OBSTACLES_TOPIC: 'visualization_msgs/msg/MarkerArray',
+    PATH_TOPIC: 'nav_msgs/msg/Path',
+    ODOM_TOPIC: 'nav_msgs/msg/Odometry',
+    ACCEL_CMD_TOPIC: 'geometry_msgs/msg/AccelStamped',
+    MISSION_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+    NMPC_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+}
+
+# Names of the DiagnosticStatus entries (diagnostic_msgs/DiagnosticStatus.name).
+MISSION_STATUS_NAME = 'mission'                 # on /mission/status
+NMPC_STATUS_NAME = 'nmpc'                       # on /nmpc/status
+NMPC_DIAGNOSTIC_NAME = 'nmpc_controller: control'  # fault counters on /diagnostics
+OBSTACLE_NAMESPACE = 'obstacles'                # Marker.ns of the obstacle spheres
+
+# /mission/status states (the planner's state machine; the headless loop adds TIMEOUT).
+STATE_WAITING = 'WAITING'
+STATE_PLANNING = 'PLANNING'
+STATE_EXECUTING = 'EXECUTING'
+STATE_COMPLETE = 'COMPLETE'
+STATE_FAILED = 'FAILED'
+STATE_TIMEOUT = 'TIMEOUT'  # headless only: the simulator reached max_sim_time_s
+MISSION_STATES = (STATE_WAITING, STATE_PLANNING, STATE_EXECUTING, STATE_COMPLETE,
+                  STATE_FAILED)
+TERMINAL_STATES = (STATE_COMPLETE, STATE_FAILED)

@@ -1,0 +1,49 @@
+"""Parameters of the NMPC node (one dataclass; the defaults are defined here once)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from debris_core.checks import is_positive_real
+from debris_core.config import ConfigError, setting
+from debris_core.dynamics import SUPPORTED_DIMS
+from debris_core.odometry import OdometryInput
+from nmpc_controller.nmpc import NmpcConfig
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """The ``nmpc_controller`` node's parameters."""
+
+    dim: int = setting(2, choices=SUPPORTED_DIMS)
+    """Spatial axes of the world: 2 or 3."""
+    frame_id: str = 'map'
+    """Frame of the commands (the odometry's world frame)."""
+    v_cruise_mps: float = setting(0.4, range=(0.0, 1.0e3))
+    """m/s, reference cruise speed along a leg."""
+    a_ref_mps2: float = setting(0.08, range=(0.0, 1.0e3))
+    """m/s^2, reference acceleration and braking of the speed profile (below nmpc.a_max)."""
+    sync_with_planner: bool = True
+    """Lockstep: wait for the planner's status answering each odometry sample."""
+    sync_timeout_s: float = setting(1.0, range=(0.0, 3600.0))
+    """s wall, after this without the planner's answer the last leg is tracked."""
+    odom_timeout_s: float = setting(0.5, range=(0.0, 3600.0))
+    """s node time, older odometry: brake on dead reckoning, then hold zero thrust."""
+    min_cmd_subscribers: int = setting(0, range=(0, 1000))
+    """The first command waits until this many command subscribers are matched."""
+    min_status_subscribers: int = setting(0, range=(0, 1000))
+    """... and this many /nmpc/status subscribers."""
+    odometry: OdometryInput = setting(default_factory=OdometryInput, flatten=True)
+    """Odometry subscription and plausibility limits (top-level parameters)."""
+    nmpc: NmpcConfig = setting(default_factory=NmpcConfig)
+    """Controller tuning (nmpc.*)."""
+
+    def __post_init__(self) -> None:
+        """Speeds and time-outs are finite and > 0; the odometry time-out exceeds a period."""
+        for name in ('v_cruise_mps', 'a_ref_mps2', 'sync_timeout_s', 'odom_timeout_s'):
+            value = getattr(self, name)
+            if not is_positive_real(value):
+                raise ConfigError(f'{name}: must be a finite number > 0, got {value!r}')
+        if self.odom_timeout_s <= self.nmpc.dt:
+            raise ConfigError(f'odom_timeout_s: must exceed the control period nmpc.dt = '
+                              f'{self.nmpc.dt} s (odometry arrives once per period), got '
+                              f'{self.odom_timeout_s}')
