@@ -96,7 +96,7 @@ def test_headless_and_graph_fly_the_default_world_bit_for_bit(two_runs):
     graph = json.loads((runs[0] / 'metrics.json').read_text())
     params = load_mission_params(config_file('mission.yaml'))
     flight = fly_mission(load_world(config_file('default_world.yaml')), params)
-    headless = flight_metrics(flight, params.capture_radius_m)
+    headless = flight_metrics(flight, params.planner.capture_radius_m)
     for key in COMPARED:
         assert headless[key] == graph[key], key
     assert headless['mission_time_s'] == pytest.approx(graph['mission_time_s'], abs=1e-9)
