@@ -1,0 +1,263 @@
+"""Minimum-fuel trajectory of one leg in the homotopy class of a planned path (no ROS).
+
+Given the chaser's state, the leg's goal (reached at rest), a collision-free seed path (the
+APF leg: it picks the side of every sphere), the keep-out spheres, the prediction model and
+a duration ``T``, :func:`fuel_optimal_trajectory` solves
+
+    min  sum_k |u_k|_2 dt                    (delta-v, m/s)
+    s.t. x_{k+1} = A x_k + B u_k             (the exact zero-order-hold model, DI or CW)
+         x_0 = state,  x_N = [goal, 0]       (rest at the goal after N = T / dt steps)
+         |u_k,i| <= a_max                    (thrusters, per axis)
+         n_jk . (p_k - c_j) >= r_j + margin  (keep-out of sphere j at step k)
+
+a second-order cone program (Clarabel). The keep-out is the non-convex ``|p_k - c_j| >= r_j +
+margin``; fixing the side of every sphere turns it into the half-plane through the point of
+the sphere nearest to a guess ``g_k`` of ``p_k`` (``n_jk = (g_k - c_j) / |g_k - c_j|``), which
+lies entirely outside the sphere: every solution is collision-free at the samples. The first
+guess is the seed path, time-parametrised by arc length; each further iteration re-linearises
+at the previous solution (sequential convex programming), which is feasible for the new
+half-planes, so the fuel never increases. The result is a local optimum in the seed's
+homotopy class.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import clarabel
+import numpy as np
+from scipy import sparse
+
+from debris_core.checks import is_positive_real
+from debris_core.config import ConfigError, setting
+from debris_core.dynamics import LinearModel
+
+REGULARIZATION = 1.0e-4  # weight of sum |u|^2 dt against the fuel: makes the optimum unique
+MAX_STEPS = 20_000       # a leg longer than this many control periods is refused
+CONVERGED_RELATIVE = 1.0e-4  # SCP stops when the fuel improves by less than this fraction
+
+
+class TrajectoryError(ValueError):
+    """No fuel-optimal trajectory (solver failure, infeasible leg): the caller falls back."""
+
+
+@dataclass(frozen=True)
+class TrajectoryConfig:
+    """Tuning of the fuel-optimal reference (the ``trajectory.*`` parameters)."""
+
+    accel_fraction: float = setting(0.8, range=(0.0, 1.0))
+    """Share of the thruster bound a_max the reference may use (the rest is for feedback)."""
+    keepout_margin_m: float = setting(0.1, range=(0.0, 1.0e6))
+    """m, clearance of the trajectory from every sphere surface (capped by the seed's own)."""
+    obstacle_range_m: float = setting(2.0, range=(0.0, 1.0e9))
+    """m, a sphere enters the keep-out of step k when the guess is this close to its surface."""
+    scp_iterations: int = setting(3, range=(1, 50))
+    """Convex solves at most (each re-linearises the keep-out at the previous solution)."""
+    replan_error_m: float = setting(0.3, range=(0.0, 1.0e6))
+    """m, the trajectory is solved again from the current state beyond this tracking error."""
+
+    def __post_init__(self) -> None:
+        """Fraction in (0, 1], lengths > 0."""
+        if not (is_positive_real(self.accel_fraction) and self.accel_fraction <= 1.0):
+            raise ConfigError(f'accel_fraction: must be in (0, 1], got {self.accel_fraction!r}')
+        for name in ('obstacle_range_m', 'replan_error_m'):
+            if not is_positive_real(getattr(self, name)):
+                raise ConfigError(f'{name}: must be a finite number > 0, '
+                                  f'got {getattr(self, name)!r}')
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A time-parametrised leg: states and commands every ``dt`` from the start."""
+
+    dt: float
+    """s, sample period."""
+    x: np.ndarray
+    """(N + 1, 2 dim): states [p (m), v (m/s)] at k dt, k = 0..N; x[N] at rest on the goal."""
+    u: np.ndarray
+    """(N, dim), m/s^2: commands held over [k dt, (k + 1) dt)."""
+    fuel_mps: float
+    """m/s, sum |u_k| dt: the delta-v of the trajectory."""
+    iterations: int
+    """Convex solves made."""
+    clearance_m: float
+    """m, smallest distance of a sample to a sphere surface."""
+
+    @property
+    def duration_s(self) -> float:
+        """s, time to the goal."""
+        return self.dt * len(self.u)
+
+    def sample(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and command at times ``t_s`` (s from the start; at rest after)."""
+        n = len(self.u)
+        idx = np.clip(np.rint(np.asarray(t_s, dtype=float) / self.dt).astype(int), 0, n)
+        dim = self.u.shape[1]
+        u = np.vstack([self.u, np.zeros((1, dim))])[idx]
+        return self.x[idx, :dim], self.x[idx, dim:], u
+
+
+def leg_duration(length_m: float, v_cruise_mps: float, a_ref_mps2: float,
+                 v0_mps: float = 0.0) -> float:
+    """s, the time the trapezoid speed profile (ramp a_ref, cruise, brake) takes over a leg."""
+    v_peak = min(v_cruise_mps, math.sqrt(a_ref_mps2 * length_m + 0.5 * v0_mps ** 2))
+    if v_peak <= 0.0:
+        return 0.0
+    d_ramp = (v_peak ** 2 - v0_mps ** 2) / (2.0 * a_ref_mps2) + v_peak ** 2 / (2.0 * a_ref_mps2)
+    return ((v_peak - v0_mps) / a_ref_mps2 + v_peak / a_ref_mps2
+            + max(length_m - d_ramp, 0.0) / v_peak)
+
+
+def fuel_optimal_trajectory(x0: np.ndarray, goal: np.ndarray, seed: np.ndarray,
+                            centers: np.ndarray, radii: np.ndarray, model: LinearModel,
+                            dt: float, duration_s: float, a_max: float,
+                            cfg: TrajectoryConfig) -> Trajectory:
+    """The minimum-fuel trajectory from ``x0`` to rest at ``goal`` (see the module docstring).
+
+    ``seed`` (M, dim) is a collision-free path from near ``x0`` to ``goal``; ``a_max`` the
+    thruster bound per axis (the reference uses ``cfg.accel_fraction`` of it). Raises
+    :class:`TrajectoryError` if no trajectory is found.
+    """
+    dim = model.dim
+    x0 = np.asarray(x0, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    n = max(1, int(math.ceil(duration_s / dt - 1e-9)))
+    if n > MAX_STEPS:
+        raise TrajectoryError(f'leg of {duration_s:.1f} s needs {n} steps of {dt} s '
+                              f'(more than {MAX_STEPS})')
+    a_d, b_d = model.discretize(dt)
+    bound = cfg.accel_fraction * a_max
+    guess = _seed_positions(x0[:dim], np.asarray(seed, dtype=float), goal, n)
+    seed_clearance = _clearance(guess, centers, radii)
+    margin = min(cfg.keepout_margin_m, max(seed_clearance, 0.0))
+    best: Trajectory | None = None
+    for it in range(1, cfg.scp_iterations + 1):
+        x, u = _solve(x0, goal, guess, centers, radii, a_d, b_d, dt, n, bound, margin,
+                      cfg.obstacle_range_m)
+        fuel = float(np.sum(np.linalg.norm(u, axis=1)) * dt)
+        traj = Trajectory(dt=float(dt), x=x, u=u, fuel_mps=fuel, iterations=it,
+                          clearance_m=_clearance(x[:, :dim], centers, radii))
+        improved = best is None or fuel < best.fuel_mps * (1.0 - CONVERGED_RELATIVE)
+        if best is None or fuel < best.fuel_mps:
+            best = traj
+        if not improved:
+            break
+        guess = x[:, :dim]
+    return best
+
+
+def _seed_positions(start: np.ndarray, seed: np.ndarray, goal: np.ndarray,
+                    n: int) -> np.ndarray:
+    """(n + 1, dim) guesses of the positions: the seed path from start to goal, by arc length."""
+    pts = np.vstack([start, seed, goal])
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-12])
+    pts = pts[keep]
+    if len(pts) == 1:
+        return np.repeat(pts, n + 1, axis=0)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    # a smooth-step schedule (slow at both ends, as a rest-to-rest flight)
+    tau = np.linspace(0.0, 1.0, n + 1)
+    s = arc[-1] * (3.0 * tau ** 2 - 2.0 * tau ** 3)
+    return np.column_stack([np.interp(s, arc, pts[:, i]) for i in range(pts.shape[1])])
+
+
+def _clearance(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
+    if len(radii) == 0:
+        return math.inf
+    d = np.linalg.norm(points[:, None, :] - centers[None], axis=2) - radii[None]
+    return float(np.min(d))
+
+
+def _solve(x0: np.ndarray, goal: np.ndarray, guess: np.ndarray, centers: np.ndarray,
+           radii: np.ndarray, a_d: np.ndarray, b_d: np.ndarray, dt: float, n: int,
+           bound: float, margin: float, obstacle_range: float) -> tuple[np.ndarray, np.ndarray]:
+    """One convex solve with the keep-out linearised at ``guess`` (n + 1, dim).
+
+    Variables ``z = [x_1..x_N, u_0..u_{N-1}, s_0..s_{N-1}]`` (states, commands, epigraph of
+    ``|u_k|``); Clarabel's form ``A z + s = b``, ``s`` in the cones: zero (dynamics, goal),
+    nonnegative (box, keep-out), second-order (``|u_k| <= s_k``).
+    """
+    nx, nu = a_d.shape[0], b_d.shape[1]
+    ks = np.arange(n)
+    x_col = lambda k: (k - 1) * nx    # noqa: E731, first column of x_k (k >= 1)
+    u_col = n * nx + ks * nu          # first column of u_k
+    s_col = n * (nx + nu) + ks        # column of s_k
+    n_var = n * (nx + nu + 1)
+    blocks = []  # (rows, cols, values) of A, rows counted from 0 in each block
+
+    # dynamics: x_{k+1} - A x_k - B u_k = 0, k = 0..N-1 (x_0 known: A x_0 to the right side)
+    ri, ci = np.meshgrid(np.arange(nx), np.arange(nx), indexing='ij')
+    rb, cb = np.meshgrid(np.arange(nx), np.arange(nu), indexing='ij')
+    r_dyn = [(ks[:, None] * nx + np.arange(nx)).ravel()]
+    c_dyn = [(x_col(ks + 1)[:, None] + np.arange(nx)).ravel()]
+    v_dyn = [np.ones(n * nx)]
+    if n > 1:
+        r_dyn.append((ks[1:, None, None] * nx + ri).ravel())
+        c_dyn.append((x_col(ks[1:])[:, None, None] + ci).ravel())
+        v_dyn.append(np.tile(-a_d.ravel(), n - 1))
+    r_dyn.append((ks[:, None, None] * nx + rb).ravel())
+    c_dyn.append((u_col[:, None, None] + cb).ravel())
+    v_dyn.append(np.tile(-b_d.ravel(), n))
+    # the goal: x_N = [goal, 0]
+    r_dyn.append(n * nx + np.arange(nx))
+    c_dyn.append(x_col(n) + np.arange(nx))
+    v_dyn.append(np.ones(nx))
+    b_zero = np.zeros((n + 1) * nx)
+    b_zero[:nx] = a_d @ x0
+    b_zero[n * nx:] = np.concatenate([goal, np.zeros(nu)])
+    n_zero = (n + 1) * nx
+    blocks.append((np.concatenate(r_dyn), np.concatenate(c_dyn), np.concatenate(v_dyn)))
+
+    # box: bound - u >= 0, bound + u >= 0
+    cols_u = (u_col[:, None] + np.arange(nu)).ravel()
+    m = len(cols_u)
+    blocks.append((n_zero + np.concatenate([2 * np.arange(m), 2 * np.arange(m) + 1]),
+                   np.concatenate([cols_u, cols_u]), np.concatenate([np.ones(m), -np.ones(m)])))
+    b_box = np.full(2 * m, bound)
+
+    # keep-out half-planes at the guess: n . p_k >= n . c + r + margin, k = 1..N
+    g = guess[1:]                                          # (n, dim)
+    offset = g[:, None, :] - centers[None]                 # (n, m, dim)
+    dist = np.linalg.norm(offset, axis=2)                  # (n, m)
+    k_idx, j_idx = np.nonzero((dist - radii[None] <= obstacle_range) & (dist > 0.0))
+    normals = offset[k_idx, j_idx] / dist[k_idx, j_idx, None]   # (h, dim)
+    h = len(k_idx)
+    row0 = n_zero + 2 * m
+    blocks.append(((row0 + np.arange(h))[:, None].repeat(nu, 1).ravel(),
+                   (x_col(k_idx + 1)[:, None] + np.arange(nu)).ravel(), -normals.ravel()))
+    b_keep = -(np.sum(normals * centers[j_idx], axis=1) + radii[j_idx] + margin)
+    n_nonneg = 2 * m + h
+
+    # |u_k| <= s_k: cone rows (s_k, u_k)
+    row0 = n_zero + n_nonneg
+    cone = row0 + ks[:, None] * (nu + 1)
+    blocks.append((np.concatenate([cone.ravel(), (cone + 1 + np.arange(nu)).ravel()]),
+                   np.concatenate([s_col, (u_col[:, None] + np.arange(nu)).ravel()]),
+                   -np.ones(n + n * nu)))
+    n_rows = row0 + n * (nu + 1)
+    a_mat = sparse.csc_matrix((np.concatenate([b[2] for b in blocks]),
+                               (np.concatenate([b[0] for b in blocks]),
+                                np.concatenate([b[1] for b in blocks]))),
+                              shape=(n_rows, n_var))
+    rhs = np.concatenate([b_zero, b_box, b_keep, np.zeros(n * (nu + 1))])
+    q = np.zeros(n_var)
+    q[n * (nx + nu):] = dt
+    p_diag = np.zeros(n_var)
+    p_diag[n * nx:n * (nx + nu)] = 2.0 * REGULARIZATION * dt
+    p_mat = sparse.diags(p_diag, format='csc')
+    cones = [clarabel.ZeroConeT(n_zero), clarabel.NonnegativeConeT(n_nonneg)]
+    cones += [clarabel.SecondOrderConeT(nu + 1)] * n
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    sol = clarabel.DefaultSolver(p_mat, q, a_mat, rhs, cones, settings).solve()
+    if str(sol.status) not in ('Solved', 'AlmostSolved'):
+        raise TrajectoryError(f'fuel-optimal trajectory: Clarabel {sol.status}')
+    z = np.asarray(sol.x)
+    # the interior point's round-off: clip into the box, then propagate the model exactly,
+    # so the reference states and commands are consistent to the last bit
+    u = np.clip(z[n * nx:n * (nx + nu)].reshape(n, nu), -bound, bound)
+    x = np.empty((n + 1, nx))
+    x[0] = x0
+    for k in range(n):
+        x[k + 1] = a_d @ x[k] + b_d @ u[k]
+    return x, u
