@@ -33,7 +33,8 @@ from debris_core.world import load_world
 from debris_testing import fc_standin
 from debris_testing.fixtures import wait_for
 from debris_bringup.launcher import executable, main as mission_main, mission_params
-from debris_analysis.metrics import compute_metrics, TopicNames
+from debris_analysis.metrics import compute_metrics
+from debris_analysis.recording import TopicNames
 
 WORLD = config_file('default_world.yaml')
 FC_PARAMS = config_file('flight_computer.yaml')

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import yaml
 
-from debris_analysis.metrics import held_delta_v, load_recording
+from debris_analysis.metrics import held_delta_v
+from debris_analysis.recording import load_recording
 from debris_bringup.config_files import config_file
 from debris_bringup.launcher import main as mission_main
 from debris_core.world import load_world

@@ -14,12 +14,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_analysis.analyze import main as analyze_main
 from debris_bag.bag import BagWriter
-from debris_analysis.metrics import (compute_metrics, format_table, held_delta_v,
-                                     load_recording, metrics_from_recording, Recording,
-                                     sample_clearance, smoothness, StatusSample,
-                                     total_curvature)
+from debris_analysis.metrics import (compute_metrics, held_delta_v, metrics_from_recording,
+                                     sample_clearance, smoothness, total_curvature)
 from debris_analysis.plots import (plot_clearance, plot_solve_time, plot_speed_accel,
                                    plot_trajectory)
+from debris_analysis.recording import load_recording, Recording, StatusSample
+from debris_analysis.report import format_table
 
 WALL0_NS = 1_700_000_000_000_000_000   # ns, log time of sim time 0
 WALL_RATE = 2.0                        # wall seconds per sim second in the synthetic runs

@@ -27,11 +27,12 @@ from pathlib import Path
 import sys
 from typing import Sequence
 
-from debris_analysis.metrics import (format_comparison, format_table, load_recording,
-                                     METRICS_FILE, metrics_from_recording, TopicNames)
+from debris_analysis.metrics import metrics_from_recording
 from debris_analysis.plots import (bag_label, DEFAULT_A_MAX_MPS2, plot_clearance,
                                    plot_compare_trajectories, plot_solve_time,
                                    plot_speed_accel, plot_trajectory)
+from debris_analysis.recording import load_recording, TopicNames
+from debris_analysis.report import format_comparison, format_table, METRICS_FILE
 
 PROG = 'analyze'
 TRAJECTORY_FILE = 'trajectory.png'

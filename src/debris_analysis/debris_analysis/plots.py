@@ -17,7 +17,7 @@ The time plots a person looks at after a flight (sim time on the x axis):
 * :func:`plot_compare_trajectories`: several recordings' flown trajectories over one field.
 
 Every function takes a bag folder (or ``.mcap``) or an already decoded
-:class:`~debris_analysis.metrics.Recording`, and returns the path of the PNG it wrote.
+:class:`~debris_analysis.recording.Recording`, and returns the path of the PNG it wrote.
 """
 from __future__ import annotations
 
@@ -30,8 +30,8 @@ from matplotlib.patches import Circle
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 import numpy as np
 
-from debris_analysis.metrics import (load_recording, NMPC_STATUS_NAME, PERCENTILE, Recording,
-                                     sample_clearance, status_values, TopicNames)
+from debris_analysis.metrics import PERCENTILE, sample_clearance, status_values
+from debris_analysis.recording import load_recording, NMPC_STATUS_NAME, Recording, TopicNames
 
 DPI = 120
 FIGSIZE_2D_IN = (7.5, 7.0)      # inches

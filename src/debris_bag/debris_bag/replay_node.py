@@ -277,7 +277,7 @@ def select_topics(options: ReplayOptions, topics: dict[str, BagTopic]) -> list[s
 
 def command_differences(old_bag: str, new_bag: str) -> dict:
     """Compare the commands of two bags at equal stamps (|a_new - a_old|, m/s^2)."""
-    from debris_analysis.metrics import load_recording
+    from debris_analysis.recording import load_recording
     old, new = load_recording(old_bag), load_recording(new_bag)
     common, i_old, i_new = np.intersect1d(np.round(old.cmd_t * NS_PER_S).astype(np.int64),
                                           np.round(new.cmd_t * NS_PER_S).astype(np.int64),

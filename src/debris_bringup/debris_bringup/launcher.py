@@ -54,7 +54,7 @@ from debris_core.ros.convert import diagnostic_values
 from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
 from debris_core.world import load_world, WorldError
-from debris_analysis.metrics import TopicNames
+from debris_analysis.recording import TopicNames
 from diagnostic_msgs.msg import DiagnosticArray
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -415,7 +415,8 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
 def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None = None,
            plot: bool = True, a_max: float | None = None) -> int:
     """Compute metrics (and the plots) from the recording; return the exit status."""
-    from debris_analysis.metrics import compute_metrics, format_table, METRICS_FILE
+    from debris_analysis.metrics import compute_metrics
+    from debris_analysis.report import format_table, METRICS_FILE
 
     if not (bag_dir / 'metadata.yaml').exists():
         print(f'error: no finished recording in {bag_dir}: recorder said: '

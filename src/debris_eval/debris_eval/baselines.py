@@ -61,7 +61,8 @@ from debris_core.world import World
 from debris_eval.headless import (as_xyz, Flight, flight_metrics, fly_mission, LegPlan,
                                   mission_order, MissionParams, NmpcTracker, PdTracker,
                                   STATE_COMPLETE, STATE_FAILED)
-from debris_analysis.metrics import metrics_from_recording, Recording, StatusSample
+from debris_analysis.metrics import metrics_from_recording
+from debris_analysis.recording import Recording, StatusSample
 from debris_queue.ordering import (mission_sequence, obstacle_cost_matrix, tour_cost,
                                    tour_length)
 from nmpc_controller.nmpc import NmpcSolver

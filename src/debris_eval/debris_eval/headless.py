@@ -47,7 +47,8 @@ from debris_core.mission import (captured, goal_label, STATE_COMPLETE, STATE_EXE
                                  STATE_FAILED, STATE_WAITING)
 from debris_bringup.config_files import config_file, MISSION_PARAMS
 from debris_core.world import World
-from debris_analysis.metrics import median_p99, metrics_from_recording, Recording, StatusSample
+from debris_analysis.metrics import median_p99, metrics_from_recording
+from debris_analysis.recording import Recording, StatusSample
 from debris_queue.ordering import mission_sequence
 from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
 from nmpc_controller.reference import PathReference
