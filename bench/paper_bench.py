@@ -1,7 +1,7 @@
 """Table I of the paper reproduced on the default world: paper APF vs grid A* vs APF-MPC.
 
 Run as ``python bench/paper_bench.py`` (``make bench-paper``); this is a measurement, not a
-test. The three methods of ``debris_eval.baselines`` fly ``config/default_world.yaml`` in
+test. The three methods of ``debris_eval.methods`` fly ``config/default_world.yaml`` in
 the headless mission loop (the graph's cores, no DDS) in the paper's polygon order, with the
 parameters of ``config/mission.yaml``:
 
@@ -46,9 +46,11 @@ import numpy as np  # noqa: E402
 
 from apf_planner.apf import path_is_clear, plan_leg  # noqa: E402
 from debris_core.world import load_world, World  # noqa: E402
-from debris_eval.baselines import (GridAstar, GridConfig, method_metrics,  # noqa: E402
-                                   mission_order, paper_apf_measure, paper_apf_plan)
-from debris_eval.headless import load_mission_params, MissionParams  # noqa: E402
+from debris_eval.grid_astar import GridAstar, GridConfig  # noqa: E402
+from debris_eval.headless import (load_mission_params, mission_order,  # noqa: E402
+                                  MissionParams)
+from debris_eval.methods import method_metrics  # noqa: E402
+from debris_eval.paper_apf import paper_apf_measure, paper_apf_plan  # noqa: E402
 from debris_queue.ordering import mission_sequence, tour_length  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,10 +1,9 @@
-"""Baselines (debris_eval.baselines): the delta-v bound, grid A*, each method, campaigns."""
+"""Baselines (debris_eval: bounds, grid_astar, paper_apf, methods, campaign)."""
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
+from dask.distributed import Client, LocalCluster
 import numpy as np
 import pytest
 
@@ -15,9 +14,11 @@ from debris_core.dynamics import double_integrator
 from debris_core.generator import GeneratorConfig
 from debris_testing.worlds import small_world
 from debris_core.world import parse_world
-from debris_eval.baselines import (CampaignTask, campaign_world, delta_v_lower_bound,
-                                   GridAstar, GridConfig, method_metrics,
-                                   mission_lower_bound, paper_apf_measure, paper_apf_plan)
+from debris_eval.bounds import delta_v_lower_bound, mission_lower_bound
+from debris_eval.campaign import aggregate, CampaignTask, campaign_world
+from debris_eval.grid_astar import GridAstar, GridConfig
+from debris_eval.methods import method_metrics
+from debris_eval.paper_apf import paper_apf_measure, paper_apf_plan
 from debris_eval.headless import load_mission_params, PdTracker
 
 SMALL_WORLD = small_world()
@@ -138,15 +139,7 @@ def test_lower_bound_of_a_flight_uses_the_norm_of_the_thruster_box(params):
     assert bound['delta_v_lower_bound_unbounded_mps'] <= bound['delta_v_lower_bound_mps']
 
 
-# ---------------------------------------------------------------- campaign executors
-
-def _load_campaign_bench():
-    bench = Path(__file__).resolve().parents[2] / 'bench' / 'campaign_bench.py'
-    spec = importlib.util.spec_from_file_location('campaign_bench', bench)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
+# ---------------------------------------------------------------- campaigns
 
 TIMING_KEYS = {'cpu_s', 'obstacle_matrix_s', 'compute_time_s', 'compute_time_per_leg_max_s'}
 
@@ -159,15 +152,16 @@ def _without_timing(value):
     return value
 
 
-def test_dask_executor_on_a_local_cluster_matches_direct_evaluation(params):
+def test_campaign_worlds_on_a_dask_local_cluster_match_direct_evaluation(params):
     # dask[distributed] is pinned in requirements.txt: a missing install must fail, not skip
-    bench = _load_campaign_bench()
     tasks = [CampaignTask(3, i, TINY, params) for i in range(3)]
     direct = [campaign_world(t) for t in tasks]
-    via_dask = bench.run_campaign(tasks, executor='dask', workers=2, progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        via_dask = client.gather(client.map(campaign_world, tasks, pure=False))
     assert [r['index'] for r in via_dask] == [0, 1, 2]
     assert _without_timing(via_dask) == _without_timing(direct)
-    summary = bench.aggregate(via_dask)
+    summary = aggregate(via_dask)
     assert set(summary['methods']) == {'apf', 'astar', 'apf_mpc'}
     for method, v in summary['methods'].items():  # the aggregate counts the records
         assert v['success_rate'] == sum(r['methods'][method]['success'] for r in direct) / 3

@@ -1,0 +1,105 @@
+"""The methods of the paper's Table I, flown in the headless mission loop: :func:`method_metrics`.
+
+Every method flies the same world, the same target order (``params.ordering``, the paper's
+polygon by default), the same simulator, capture logic and metrics code
+(:mod:`debris_eval.headless`):
+
+``apf`` -- the paper's potential planner alone (:mod:`debris_eval.paper_apf`), measured as
+    the paper measures it and flown by a saturated PD tracker (:func:`fly_paper_apf`).
+
+``astar`` -- A* on a grid (:class:`~debris_eval.grid_astar.GridAstar`) flown by the same
+    NMPC (:func:`fly_astar`).
+
+``apf_mpc`` -- the mission graph itself: ``plan_leg`` + NMPC (:func:`fly_apf_mpc`).
+
+Each flight also gets its delta-v lower bound (:func:`debris_eval.bounds.mission_lower_bound`).
+"""
+from __future__ import annotations
+
+from debris_core.world import World
+from debris_eval.bounds import mission_lower_bound
+from debris_eval.grid_astar import GridAstar, GridConfig
+from debris_eval.headless import (Flight, flight_metrics, fly_mission, mission_order,
+                                  MissionParams, NmpcTracker)
+from debris_eval.paper_apf import (fly_paper_apf, paper_apf_measure, paper_apf_plan,
+                                   PaperMeasure, PaperPlan)
+from nmpc_controller.nmpc import NmpcSolver
+
+METHODS = ('apf', 'astar', 'apf_mpc')
+
+
+def fly_apf_mpc(world: World, params: MissionParams, order: list[int] | None = None,
+                solver: NmpcSolver | None = None) -> Flight:
+    """The mission graph (plan_leg + NMPC) headless.
+
+    ``solver``: an NmpcSolver of ``params.nmpc`` to reuse (it is ``reset()`` first); None
+    builds a fresh one, as a graph run starts a fresh node (bit-identical to the graph). A
+    reused solver keeps qpOASES' hot-start memory across ``reset()``: results then differ
+    from a fresh solver's by round-off (1e-15 m measured).
+    """
+    order = mission_order(world, params) if order is None else order
+    return fly_mission(world, params, order=order,
+                       tracker=NmpcTracker(params, world.dim, _reset(solver)))
+
+
+def fly_astar(world: World, params: MissionParams, order: list[int] | None = None,
+              grid: GridConfig | GridAstar | None = None,
+              solver: NmpcSolver | None = None) -> Flight:
+    """Grid A* legs (planned from the measured position) tracked by the mission's NMPC.
+
+    ``grid``: the grid's configuration, or a :class:`GridAstar` already built over this world
+    (reused). ``solver`` as in :func:`fly_apf_mpc`.
+    """
+    order = mission_order(world, params) if order is None else order
+    planner = grid if isinstance(grid, GridAstar) else GridAstar(world, grid)
+    return fly_mission(world, params, order=order, planner=planner,
+                       tracker=NmpcTracker(params, world.dim, _reset(solver)))
+
+
+def _reset(solver: NmpcSolver | None) -> NmpcSolver | None:
+    if solver is not None:
+        solver.reset()
+    return solver
+
+
+def method_metrics(method: str, world: World, params: MissionParams,
+                   order: list[int] | None = None, grid: GridConfig | GridAstar | None = None,
+                   paper_plan: PaperPlan | None = None,
+                   solver: NmpcSolver | None = None,
+                   paper_measure: PaperMeasure | None = None) -> tuple[dict, Flight]:
+    """Fly ``method`` (one of :data:`METHODS`) and return (metrics dict, flight).
+
+    The metrics are ``flight_metrics`` (the keys of ``metrics.json``) plus
+    ``delta_v_lower_bound`` (:func:`mission_lower_bound`), the compute times of ``headless``
+    at the top level (``compute_time_per_leg_s``, ``compute_time_mission_s``) and, for
+    ``apf``, ``paper_measure`` (:func:`paper_apf_measure`'s metrics, the same keys);
+    ``paper_plan`` reuses a :func:`paper_apf_plan`, ``paper_measure`` a
+    :func:`paper_apf_measure`, ``solver`` an NmpcSolver (see :func:`fly_apf_mpc`).
+    """
+    if method not in METHODS:
+        raise ValueError(f'unknown method {method!r}; known: {list(METHODS)}')
+    order = mission_order(world, params) if order is None else order
+    if method == 'apf_mpc':
+        flight = fly_apf_mpc(world, params, order, solver)
+    elif method == 'astar':
+        flight = fly_astar(world, params, order, grid, solver)
+    else:
+        plan = paper_plan if paper_plan is not None else paper_apf_plan(world, params, order)
+        flight = fly_paper_apf(world, params, order, plan)
+    metrics = _with_compute_times(flight_metrics(flight, params.capture_radius_m))
+    metrics['delta_v_lower_bound'] = mission_lower_bound(flight, params.a_max)
+    if method == 'apf':
+        measure = (paper_measure if paper_measure is not None
+                   else paper_apf_measure(world, params, order, plan=plan))
+        metrics['paper_measure'] = _with_compute_times(dict(measure.metrics))
+    return metrics, flight
+
+
+def _with_compute_times(metrics: dict) -> dict:
+    """``metrics`` with the compute times of its ``headless`` entry at the top level."""
+    for key in ('compute_time_per_leg_s', 'compute_time_mission_s'):
+        metrics[key] = metrics['headless'][key]
+    return metrics
+
+
+__all__ = ['METHODS', 'fly_apf_mpc', 'fly_astar', 'method_metrics']
