@@ -1,7 +1,7 @@
 """Table I of the paper reproduced on the default world: paper APF vs grid A* vs APF-MPC.
 
 Run as ``python bench/paper_bench.py`` (``make bench-paper``); this is a measurement, not a
-test. The three methods of ``debris_eval.baselines`` fly ``config/default_world.yaml`` in
+test. The three methods of ``debris_eval.methods`` fly ``config/default_world.yaml`` in
 the headless mission loop (the graph's cores, no DDS) in the paper's polygon order, with the
 parameters of ``config/mission.yaml``:
 
@@ -46,9 +46,11 @@ import numpy as np  # noqa: E402
 
 from apf_planner.apf import path_is_clear, plan_leg  # noqa: E402
 from debris_core.world import load_world, World  # noqa: E402
-from debris_eval.baselines import (GridAstar, GridConfig, method_metrics,  # noqa: E402
-                                   mission_order, paper_apf_measure, paper_apf_plan)
-from debris_eval.headless import load_mission_params, MissionParams  # noqa: E402
+from debris_eval.grid_astar import GridAstar, GridConfig  # noqa: E402
+from debris_eval.headless import (load_mission_params, mission_order,  # noqa: E402
+                                  MissionParams)
+from debris_eval.methods import method_metrics  # noqa: E402
+from debris_eval.paper_apf import paper_apf_measure, paper_apf_plan  # noqa: E402
 from debris_queue.ordering import mission_sequence, tour_length  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -131,11 +133,13 @@ def scenario_params(params: MissionParams, nmpc_model: str | None) -> MissionPar
 
     The double integrator takes no mean motion (0); an orbital model keeps the file's.
     """
-    if nmpc_model is None or nmpc_model == params.nmpc.model:
+    if nmpc_model is None or nmpc_model == params.controller.nmpc.model:
         return params
-    mean_motion = params.nmpc.mean_motion if nmpc_model == 'clohessy_wiltshire' else 0.0
-    nmpc = dataclasses.replace(params.nmpc, model=nmpc_model, mean_motion=mean_motion)
-    return dataclasses.replace(params, nmpc=nmpc)
+    mean_motion = (params.controller.nmpc.mean_motion if nmpc_model == 'clohessy_wiltshire'
+                   else 0.0)
+    nmpc = dataclasses.replace(params.controller.nmpc, model=nmpc_model, mean_motion=mean_motion)
+    controller = dataclasses.replace(params.controller, nmpc=nmpc)
+    return dataclasses.replace(params, controller=controller)
 
 
 def run_scenarios(world_path: str | Path, params_path: str | Path) -> dict:
@@ -154,10 +158,12 @@ def run_scenarios(world_path: str | Path, params_path: str | Path) -> dict:
         record = {
             'label': label, 'world': _rel(world_path), 'params': _rel(params_path),
             'dim': world.dim, 'method': method,
-            'plant': {'model': params.model, 'mean_motion_radps': params.mean_motion_radps,
-                      'dt_s': params.dt, 'a_max_mps2': params.a_max},
-            'nmpc': {'model': params.nmpc.model, 'mean_motion': params.nmpc.mean_motion},
-            'ordering': params.ordering,
+            'plant': {'model': params.sim.model,
+                      'mean_motion_radps': params.sim.mean_motion_radps,
+                      'dt_s': params.sim.dt, 'a_max_mps2': params.sim.a_max},
+            'nmpc': {'model': params.controller.nmpc.model,
+                     'mean_motion': params.controller.nmpc.mean_motion},
+            'ordering': params.queue.ordering,
             'order': [world.target_names[i] for i in order],
             'metrics': metrics,
         }
@@ -256,12 +262,12 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
     k = next((j for j in range(len(tour) - 1) if not path_is_clear(
         tour[j:j + 2], world.obstacle_centers, world.obstacle_radii, 0.0)), 1)
     fig, ax = _new()
-    _field(ax, world, influence=params.apf.influence_distance)
+    _field(ax, world, influence=params.planner.apf.influence_distance)
     seg = plan.paths[k]
     ax.plot(seg[:, 0], seg[:, 1], '-', color='tab:red', lw=2.0,
             label='paper APF (plan_paper)' + ('' if plan.reached[k] else ': FAILED'))
     own = plan_leg(tour[k], tour[k + 1], world.obstacle_centers, world.obstacle_radii,
-                   params.apf)
+                   params.planner.apf)
     if own.reached:
         ax.plot(own.path[:, 0], own.path[:, 1], '--', color='tab:orange', lw=1.5,
                 label='project planner (plan_leg)')
@@ -275,7 +281,7 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
 
     # Fig. 3: the paper's APF over the whole tour (chained from waypoint to waypoint)
     fig, ax = _new()
-    _field(ax, world, influence=params.apf.influence_distance, labels=order)
+    _field(ax, world, influence=params.planner.apf.influence_distance, labels=order)
     for j, (p, ok) in enumerate(zip(plan.paths, plan.reached)):
         ax.plot(p[:, 0], p[:, 1], '-', color='tab:red' if ok else 'k', lw=1.8,
                 label=('paper APF legs' if j == 0 else None) if ok else
@@ -323,7 +329,7 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
     d = world.dim
     for name, f, style in compared:
         ax1.plot(f.t, np.linalg.norm(f.x[:, d:], axis=1), style, lw=1.3, label=name)
-    ax1.axhline(params.v_cruise_mps, color='0.5', lw=0.8, ls='-.', label='v_cruise')
+    ax1.axhline(params.controller.v_cruise_mps, color='0.5', lw=0.8, ls='-.', label='v_cruise')
     ax1.set_ylabel('speed [m/s]')
     ax1.grid(True, alpha=0.5)
     ax1.legend(fontsize=8, loc='upper right')
@@ -331,7 +337,7 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
     for name, f, style in compared:
         if len(f.cmd_t):
             ax2.plot(f.cmd_t, np.abs(f.cmd_u).max(axis=1), style, lw=1.0, label=name)
-    ax2.axhline(params.a_max, color='k', lw=0.8, ls='-.', label='a_max per axis')
+    ax2.axhline(params.sim.a_max, color='k', lw=0.8, ls='-.', label='a_max per axis')
     ax2.set_xlabel('t [s]')
     ax2.set_ylabel('max_i |a_i| [m/s^2]')
     ax2.grid(True, alpha=0.5)

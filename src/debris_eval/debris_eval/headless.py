@@ -41,7 +41,8 @@ from apf_planner.leg_planner import ApfLegPlanner
 from apf_planner.params import PlannerParams
 from chaser_sim.params import SimParams
 from chaser_sim.simulator import ChaserSimulator
-from debris_analysis.metrics import median_p99, metrics_from_recording, Recording, StatusSample
+from debris_analysis.metrics import median_p99, metrics_from_recording
+from debris_analysis.recording import Recording, StatusSample
 from debris_bringup.config_files import config_file, MISSION_PARAMS
 from debris_core.checks import is_positive_real
 from debris_core.config import ConfigError, from_mapping
