@@ -43,6 +43,25 @@ def path_length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
+def path_remainder(points: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """The part of the polyline ``points`` (n, d) after the point nearest to ``position``.
+
+    Returns the projection of ``position`` onto the polyline followed by the remaining
+    vertices (the last one is always kept).
+    """
+    points = np.asarray(points, dtype=float)
+    if len(points) < 2:
+        return points.copy()
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    denom = np.sum(ab * ab, axis=1)
+    t = np.clip(np.sum((position - a) * ab, axis=1) / np.where(denom > 0.0, denom, 1.0),
+                0.0, 1.0)
+    closest = a + t[:, None] * ab
+    k = int(np.argmin(np.linalg.norm(closest - position, axis=1)))
+    return np.vstack([closest[k], points[k + 1:]])
+
+
 def path_clearance(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
     """Smallest distance (m) from any segment of ``path`` to any sphere surface (< 0: inside)."""
     if centers.shape[0] == 0:

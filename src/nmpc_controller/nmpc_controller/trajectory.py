@@ -31,10 +31,12 @@ from scipy import sparse
 from debris_core.checks import is_positive_real
 from debris_core.config import ConfigError, setting
 from debris_core.dynamics import LinearModel
+from debris_core.units import NS_PER_S
 
 REGULARIZATION = 1.0e-4  # weight of sum |u|^2 dt against the fuel: makes the optimum unique
 MAX_STEPS = 20_000       # a leg longer than this many control periods is refused
 CONVERGED_RELATIVE = 1.0e-4  # SCP stops when the fuel improves by less than this fraction
+SAMPLE_TOLERANCE = 1.0e-6  # of a period: a time this close below a sample is that sample
 
 
 class TrajectoryError(ValueError):
@@ -89,12 +91,20 @@ class Trajectory:
         return self.dt * len(self.u)
 
     def sample(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity and command at times ``t_s`` (s from the start; at rest after)."""
+        """Position, velocity and command at times ``t_s`` (s from the start; at rest after).
+
+        States are interpolated linearly between samples (exact at the samples, the
+        lockstep case); the command is the one held over the period containing the time.
+        """
         n = len(self.u)
-        idx = np.clip(np.rint(np.asarray(t_s, dtype=float) / self.dt).astype(int), 0, n)
         dim = self.u.shape[1]
-        u = np.vstack([self.u, np.zeros((1, dim))])[idx]
-        return self.x[idx, :dim], self.x[idx, dim:], u
+        pos = np.clip(np.asarray(t_s, dtype=float) / self.dt, 0.0, float(n))
+        k = np.minimum(np.floor(pos + SAMPLE_TOLERANCE).astype(int), n)
+        frac = np.clip(pos - k, 0.0, 1.0)[:, None]
+        k1 = np.minimum(k + 1, n)
+        x = self.x[k] + frac * (self.x[k1] - self.x[k])
+        u = np.vstack([self.u, np.zeros((1, dim))])[k]
+        return x[:, :dim], x[:, dim:], u
 
 
 def leg_duration(length_m: float, v_cruise_mps: float, a_ref_mps2: float,
@@ -261,3 +271,37 @@ def _solve(x0: np.ndarray, goal: np.ndarray, guess: np.ndarray, centers: np.ndar
     for k in range(n):
         x[k + 1] = a_d @ x[k] + b_d @ u[k]
     return x, u
+
+
+class TrajectoryReference:
+    """The NMPC's horizon along a :class:`Trajectory` started at ``start_ns`` (time-indexed).
+
+    Unlike the path-following reference, the reference here is where the trajectory is at
+    each time, with its velocity and its command as feed-forward: the NMPC only corrects the
+    deviation from it. After the trajectory's end the reference rests on the goal.
+    """
+
+    def __init__(self, trajectory: Trajectory, start_ns: int) -> None:
+        self.trajectory = trajectory
+        self.start_ns = int(start_ns)
+
+    def elapsed_s(self, stamp_ns: int) -> float:
+        """s of the trajectory at ``stamp_ns``."""
+        return (int(stamp_ns) - self.start_ns) / NS_PER_S
+
+    def error_m(self, stamp_ns: int, position: np.ndarray) -> float:
+        """m, distance of ``position`` from the trajectory's position at ``stamp_ns``."""
+        pos, _, _ = self.trajectory.sample(np.array([self.elapsed_s(stamp_ns)]))
+        return float(np.linalg.norm(np.asarray(position, dtype=float) - pos[0]))
+
+    def horizon(self, stamp_ns: int, n: int,
+                dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(ref_pos, ref_vel, u_ref)`` for the next ``n`` steps of ``dt`` from ``stamp_ns``.
+
+        ``ref_pos[k]``, ``ref_vel[k]``: the trajectory at ``(k + 1) dt`` from now (the
+        predicted states x_1..x_N); ``u_ref[k]``: its command over ``[k dt, (k + 1) dt)``.
+        """
+        t0 = self.elapsed_s(stamp_ns)
+        steps = np.arange(n + 1)
+        pos, vel, u = self.trajectory.sample(t0 + dt * steps)
+        return pos[1:], vel[1:], u[:-1]
