@@ -68,7 +68,7 @@ import math
 import networkx as nx
 import numpy as np
 
-from debris_core.checks import all_finite, is_finite_real, is_positive_real
+from debris_core.checks import all_finite, check_obstacles, is_finite_real, is_positive_real
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.geometry import path_clearance as _clearance
 from debris_core.geometry import segment_gaps as _segment_gaps
@@ -760,28 +760,10 @@ def _check_x_goal(x: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return x, _as_point(goal, 'goal', x.shape[-1])
 
 
-def _check_obstacles(centers: np.ndarray, radii: np.ndarray,
-                     dim: int) -> tuple[np.ndarray, np.ndarray]:
-    c = np.asarray(centers, dtype=float)
-    r = np.asarray(radii, dtype=float)
-    if c.size == 0 and r.size == 0:
-        return np.zeros((0, dim)), np.zeros(0)
-    if c.ndim != 2 or c.shape[1] != dim:
-        raise ValueError(f'centers must have shape (n, {dim}), got {c.shape}')
-    if r.ndim != 1 or r.shape[0] != c.shape[0]:
-        raise ValueError(f'radii must have shape ({c.shape[0]},) to match centers, '
-                         f'got {r.shape}')
-    if not np.all(np.isfinite(c)):
-        raise ValueError('centers contain NaN or inf')
-    if not np.all(np.isfinite(r)) or np.any(r <= 0.0):
-        raise ValueError(f'radii must be finite and > 0 m, got {r.tolist()}')
-    return c, r
-
-
 def _check_field_args(x, centers, radii, influence, goal, exponent, length=None):
     x = _as_points(x, 'x')
     dim = x.shape[-1]
-    centers, radii = _check_obstacles(centers, radii, dim)
+    centers, radii = check_obstacles(centers, radii, dim)
     if not is_positive_real(influence):
         raise ValueError(f'influence must be a finite number > 0 m, got {influence!r}')
     if goal is not None:
@@ -797,7 +779,7 @@ def _check_field_args(x, centers, radii, influence, goal, exponent, length=None)
 def _check_problem(start, goal, centers, radii):
     start = _as_point(start, 'start')
     goal = _as_point(goal, 'goal', start.shape[0])
-    centers, radii = _check_obstacles(centers, radii, start.shape[0])
+    centers, radii = check_obstacles(centers, radii, start.shape[0])
     return start, goal, centers, radii
 
 
@@ -813,7 +795,7 @@ def _check_path(path) -> np.ndarray:
 
 def _check_path_args(path, centers, radii):
     path = _check_path(path)
-    centers, radii = _check_obstacles(centers, radii, path.shape[1])
+    centers, radii = check_obstacles(centers, radii, path.shape[1])
     return path, centers, radii
 
 
