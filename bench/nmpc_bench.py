@@ -33,8 +33,9 @@ import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
 from debris_core.dynamics import DiscreteModel, make_model, saturate  # noqa: E402
-from nmpc_controller.nmpc import NmpcConfig, NmpcSolver  # noqa: E402
+from nmpc_controller.ocp import NmpcConfig  # noqa: E402
 from nmpc_controller.reference import PathReference  # noqa: E402
+from nmpc_controller.solver import NmpcSolver  # noqa: E402
 
 SEED = 20240613
 STEPS = 400  # control periods (>= 300 required), 0.1 s each

@@ -12,8 +12,9 @@ from debris_core.dynamics import (DiscreteModel, make_model, mean_motion_from_al
                                   saturate)
 from debris_core.world import load_world
 from debris_queue.ordering import mission_sequence, ORDERING_METHODS, tour_length
-from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
+from nmpc_controller.ocp import NmpcConfig
 from nmpc_controller.reference import PathReference
+from nmpc_controller.solver import NmpcSolver
 
 LEO_WORLD = config_file('leo_world.yaml')
 LEO_MISSION = config_file('leo_mission.yaml')

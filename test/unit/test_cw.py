@@ -10,7 +10,8 @@ from debris_core.dynamics import (check_mean_motion, clohessy_wiltshire, cw_stat
                                   DiscreteModel, double_integrator, make_model,
                                   MEAN_MOTION_MAX_RADPS, MEAN_MOTION_MIN_RADPS,
                                   mean_motion_from_altitude, MU_EARTH_M3PS2, R_EARTH_M)
-from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
+from nmpc_controller.ocp import NmpcConfig
+from nmpc_controller.solver import NmpcSolver
 
 N_LEO = mean_motion_from_altitude(450e3)  # rad/s
 PERIOD_S = 2.0 * math.pi / N_LEO

@@ -1,11 +1,12 @@
-"""Tests of the NMPC core (nmpc_controller.nmpc): agreement, bounds, convergence, keep-out,
-fallback and input validation. No timing is asserted."""
+"""Tests of the NMPC core (nmpc_controller.ocp, nmpc_controller.solver): agreement, bounds,
+convergence, keep-out, fallback and input validation. No timing is asserted."""
 import numpy as np
 import pytest
 
 from debris_core.dynamics import DiscreteModel, make_model, saturate
-from nmpc_controller.nmpc import NmpcConfig, NmpcSolver
+from nmpc_controller.ocp import NmpcConfig, NmpcProblem
 from nmpc_controller.reference import PathReference
+from nmpc_controller.solver import nearest_obstacles, NmpcSolver
 
 N = 20
 A_MAX = 0.2  # m/s^2
@@ -143,6 +144,34 @@ def test_nearest_obstacles_are_selected():
     assert sorted(result.obstacle_indices.tolist()) == [4, 5, 6]
     empty = nmpc.solve(x0, u_prev, ref_pos, ref_vel, np.zeros((0, 2)), np.zeros(0))
     assert empty.success and empty.obstacle_indices.size == 0
+
+
+def test_nearest_obstacles_rank_by_surface_distance():
+    points = np.array([[0.0, 0.0], [1.0, 0.0]])
+    centers = np.array([[5.0, 0.0], [0.0, 3.0], [3.0, 0.0], [1.0, 9.0]])
+    radii = np.array([4.5, 0.1, 0.1, 8.5])  # surface distances -0.5, 2.9, 1.9, 0.5 m
+    np.testing.assert_array_equal(nearest_obstacles(points, centers, radii, 2), [0, 3])
+    np.testing.assert_array_equal(nearest_obstacles(points, centers, radii, 4), [0, 1, 2, 3])
+
+
+@pytest.mark.parametrize('solver, n_var, n_con', [
+    ('sqp_qpoases', N * 3, N * 8),  # condensed: [u_k, sigma_k] per stage, keep-out rows
+    ('sqp_hpipm', N * (6 + 3) + 6, N * (6 + 8)),  # structured: [z_k, w_k] ... z_N, gaps too
+])
+def test_problem_layout_and_bounds(solver, n_var, n_con):
+    problem = NmpcProblem(NmpcConfig(solver=solver), 2)
+    lay = problem.layout
+    assert (lay.n_var, lay.n_con) == (n_var, n_con)
+    assert problem.nlp['x'].shape[0] == n_var and problem.nlp['g'].shape[0] == n_con
+    assert problem.nlp['p'].shape[0] == lay.n_param
+    bounds = problem.bounds()
+    u_lb = lay.controls_view(bounds['lbx'])
+    assert np.all(u_lb == -A_MAX) and np.all(lay.controls_view(bounds['ubx']) == A_MAX)
+    assert np.all(lay.stage_view(bounds['lbx'])[:, lay.u_col + 2] == 0.0)  # slack >= 0
+    assert np.isinf(bounds['lbx']).sum() == n_var - N * 3  # states free
+    rows = bounds['ubg'].reshape(N, lay.g_stride)
+    assert np.all(np.isinf(rows[:, -8:])) and np.all(rows[:, :-8] == 0.0)  # keep-out, gaps
+    assert np.all(bounds['lbg'] == 0.0)
 
 
 def test_fallback_brakes_when_the_solver_cannot_converge():

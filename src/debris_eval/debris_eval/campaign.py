@@ -25,7 +25,7 @@ from debris_eval.methods import method_metrics, METHODS
 from debris_eval.paper_apf import paper_apf_plan
 from debris_queue.ordering import (mission_sequence, obstacle_cost_matrix, ORDERING_METHODS,
                                    polygon_order, tour_cost, tour_length, tsp_order)
-from nmpc_controller.nmpc import NmpcSolver
+from nmpc_controller.solver import NmpcSolver
 
 REASON_CHARS = 160  # failure reasons are cut to this length in campaign records
 SUCCESS_TARGET = 0.99  # issue 5: apf_mpc succeeds in >= 99 % of the worlds A* can solve

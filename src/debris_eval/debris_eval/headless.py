@@ -56,9 +56,9 @@ from debris_core.world import World
 from debris_queue.ordering import mission_sequence
 from debris_queue.params import QueueParams
 from nmpc_controller.controller import ControlStep, LegController
-from nmpc_controller.nmpc import NmpcSolver
 from nmpc_controller.params import ControllerParams
 from nmpc_controller.reference import PathReference
+from nmpc_controller.solver import NmpcSolver
 
 TERMINAL_STATES = (STATE_COMPLETE, STATE_FAILED, STATE_TIMEOUT)
 PD_KP = 1.0  # 1/s^2, PD tracker position gain (natural frequency 1 rad/s)

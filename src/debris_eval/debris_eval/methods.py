@@ -23,7 +23,7 @@ from debris_eval.headless import (Flight, flight_metrics, fly_mission, mission_c
                                   mission_order, MissionParams)
 from debris_eval.paper_apf import (fly_paper_apf, paper_apf_measure, paper_apf_plan,
                                    PaperMeasure, PaperPlan)
-from nmpc_controller.nmpc import NmpcSolver
+from nmpc_controller.solver import NmpcSolver
 
 METHODS = ('apf', 'astar', 'apf_mpc')
 

@@ -15,8 +15,9 @@ import numpy as np
 from debris_core.geometry import path_clearance, path_length
 from debris_core.status import NmpcStatus
 from debris_core.units import NS_PER_S
-from nmpc_controller.nmpc import NmpcConfig, NmpcResult, NmpcSolver
+from nmpc_controller.ocp import NmpcConfig
 from nmpc_controller.reference import PathReference
+from nmpc_controller.solver import NmpcResult, NmpcSolver
 
 DUE_FRACTION = 0.999        # a sample this fraction of a period after the last command is due
 STOPPED_SPEED_MPS = 1e-3    # m/s, dead-reckoned speed below which braking ends

@@ -7,7 +7,7 @@ from debris_core.checks import is_positive_real
 from debris_core.config import ConfigError, setting
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.odometry import OdometryInput
-from nmpc_controller.nmpc import NmpcConfig
+from nmpc_controller.ocp import NmpcConfig
 
 
 @dataclass(frozen=True)

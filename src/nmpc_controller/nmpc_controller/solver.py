@@ -1,0 +1,291 @@
+"""The NMPC at run time: one solve of the problem of ``nmpc_controller.ocp`` per period.
+
+``NmpcSolver`` builds an ``NmpcProblem`` once, then every control period:
+
+1. checks its inputs (shapes, finiteness, the obstacle arrays),
+2. warm starts from the last good solution shifted by one period (structured: with states
+   consistent with the dynamics and ``z_0 = [x0, u_prev]`` fixed by the bounds),
+3. picks the K obstacles nearest to the horizon (padding unused slots with far-away dummies),
+4. writes the parameters and calls the CasADi function,
+5. reads the status and checks that the solution is finite,
+6. takes the plan (clipped to the box), or falls back to the shifted previous plan while one
+   is left, else to braking within the box, so that the command is always finite.
+
+The solver is called through a CasADi ``FunctionBuffer`` bound once to persistent numpy
+arrays: converting numpy arrays to CasADi matrices costs tens of microseconds per argument,
+more than the rest of the Python side of a step.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import time
+
+import numpy as np
+
+from debris_core.checks import all_finite, check_obstacles
+from nmpc_controller.ocp import NmpcConfig, NmpcProblem, quiet_stdout
+
+DUMMY_OFFSET_M = 1.0e3  # m, padded obstacle slots sit this far from the chaser, radius 0
+RTI_STATUS = 'RTI step: QP solved'
+FALLBACK_NONE = ''
+FALLBACK_SHIFTED = 'shifted_plan'
+FALLBACK_BRAKE = 'brake'
+
+
+@dataclass
+class NmpcResult:
+    """Outcome of one NMPC solve (map frame, SI units)."""
+
+    u: np.ndarray
+    """Command to apply now, shape (dim,), m/s^2: always finite and inside the box."""
+    u_plan: np.ndarray
+    """Planned commands for steps 0..N-1, shape (N, dim), m/s^2."""
+    x_plan: np.ndarray
+    """Predicted states [p, v] for steps 0..N, shape (N + 1, 2 dim)."""
+    success: bool
+    """True when the solver converged (RTI: the QP step succeeded) with finite values."""
+    status: str
+    """Solver return status text (or the reason the solution was rejected)."""
+    fallback: str
+    """'' (solver output used), 'shifted_plan' or 'brake'."""
+    solve_time_s: float
+    """Wall time of the whole ``solve`` call, s."""
+    iterations: int
+    """Solver iterations (SQP or interior-point; 1 in RTI mode)."""
+    max_slack_m: float
+    """Largest keep-out slack of the plan, m: 0 when every keep-out holds (on a fallback:
+    the deepest penetration of the fallback plan into an inflated obstacle)."""
+    obstacle_indices: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    """Indices (into the given obstacle arrays) of the obstacles the OCP included."""
+
+
+class NmpcSolver:
+    """The NMPC of the mission graph: builds its ``NmpcProblem`` once, solves it every period."""
+
+    def __init__(self, config: NmpcConfig, dim: int) -> None:
+        problem = NmpcProblem(config, dim)
+        self.problem = problem
+        self.config = problem.config
+        self.dim = problem.dim
+        self.model = problem.model  # the prediction model (continuous), also for dead reckoning
+        self.a_d, self.b_d = problem.a_d, problem.b_d
+        self._layout = problem.layout
+        function = problem.function
+        with quiet_stdout():
+            # persistent numpy arrays bound once to the solver's inputs and outputs
+            self._buf, self._eval = function.buffer()
+        self._first_call = True
+        self._io: dict[str, np.ndarray] = {}
+        for i, name in enumerate(function.name_in()):
+            self._io[name] = np.zeros(function.nnz_in(i))
+            self._buf.set_arg(i, memoryview(self._io[name]))
+        for i, name in enumerate(function.name_out()):
+            self._io[name] = np.zeros(function.nnz_out(i))
+            self._buf.set_res(i, memoryview(self._io[name]))
+        for name, value in problem.bounds().items():
+            self._io[name][:] = value
+        self.reset()
+
+    # --- public API -----------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Drop the warm start and the stored plan."""
+        self._warm = False  # io['x'], io['lam_x'], io['lam_g'] hold the last good solution
+        self._plan_prev: np.ndarray | None = None  # (N, dim) commands of the last good plan
+        self._plan_age = 0  # control periods since the last good plan
+
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
+              ref_vel: np.ndarray, obstacle_centers: np.ndarray,
+              obstacle_radii: np.ndarray) -> NmpcResult:
+        """Solve the OCP from state ``x0`` and return the command to apply now.
+
+        ``x0`` (2 dim,) is [p, v]; ``u_prev`` (dim,) the command applied last; ``ref_pos``
+        and ``ref_vel`` (N, dim) the reference at steps 1..N; ``obstacle_centers`` (M, dim)
+        and ``obstacle_radii`` (M,) any number M >= 0 of spheres (the K nearest to the
+        horizon enter the OCP). The returned ``u`` is always finite and inside the box.
+        """
+        t_start = time.perf_counter()
+        x0, u_prev, ref_pos, ref_vel, centers, radii = self._check_inputs(
+            x0, u_prev, ref_pos, ref_vel, obstacle_centers, obstacle_radii)
+        guess_pos = self._warm_start(x0, u_prev)
+        chosen = nearest_obstacles(np.concatenate([guess_pos, ref_pos]), centers, radii,
+                                   self.config.max_obstacles)
+        obs_c, obs_r = self._set_parameters(x0, u_prev, ref_pos, ref_vel, centers[chosen],
+                                            radii[chosen])
+        self._call()
+        ok, status, iterations = self._read_status()
+        self._warm = ok
+        if ok:
+            u_plan, max_slack = self._take_plan()
+            fallback = FALLBACK_NONE
+        else:
+            u_plan, fallback = self._fallback(x0)
+        x_plan = self.problem.predict(x0, u_plan)
+        if not ok:
+            max_slack = _violation(x_plan[1:, :self.dim], obs_c, obs_r)
+        return NmpcResult(
+            u=u_plan[0].copy(), u_plan=u_plan, x_plan=x_plan, success=ok, status=status,
+            fallback=fallback, solve_time_s=time.perf_counter() - t_start,
+            iterations=iterations, max_slack_m=max_slack, obstacle_indices=chosen)
+
+    def brake_command(self, velocity: np.ndarray) -> np.ndarray:
+        """The braking law of the fallbacks: ``clip(-v / dt)`` in the box, m/s^2."""
+        return np.clip(-np.asarray(velocity, dtype=float) / self.config.dt, -self.config.a_max,
+                       self.config.a_max)
+
+    # --- the steps of solve ---------------------------------------------------------------
+
+    def _check_inputs(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
+                      ref_vel: np.ndarray, centers: np.ndarray,
+                      radii: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The inputs of ``solve`` as float arrays; ``ValueError`` naming the bad one."""
+        n, d = self.config.horizon, self.dim
+        x0 = _checked('x0', x0, (2 * d,))
+        u_prev = _checked('u_prev', u_prev, (d,))
+        ref_pos = _checked('ref_pos', ref_pos, (n, d))
+        ref_vel = _checked('ref_vel', ref_vel, (n, d))
+        centers, radii = check_obstacles(centers, radii, d, allow_zero_radius=True)
+        return x0, u_prev, ref_pos, ref_vel, centers, radii
+
+    def _warm_start(self, x0: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
+        """Initial guess and multipliers: the last good solution shifted by one period.
+
+        Cold (no good solution yet): zeros. Structured: the states are replaced by those the
+        guessed commands give from ``x0`` and ``z_0`` is fixed to ``[x0, u_prev]`` by its
+        bounds. Returns the guessed positions at steps 1..N, (N, dim).
+        """
+        lay, io = self._layout, self._io
+        n, d, nx, nz = lay.horizon, lay.dim, lay.nx, lay.nz
+        guess, lam_x0, lam_g0 = io['x0'], io['lam_x0'], io['lam_g0']
+        if self._warm:  # the last good solution is still in io['x']
+            _shift_into(guess, io['x'], n, lay.x_stride, lay.x_tail)
+            _shift_into(lam_x0, io['lam_x'], n, lay.x_stride, lay.x_tail)
+            _shift_into(lam_g0, io['lam_g'], n, lay.g_stride, 0)
+        else:
+            guess[:] = 0.0
+            lam_x0[:] = 0.0
+            lam_g0[:] = 0.0
+        guess_u = lay.controls_view(guess)
+        guess_x = self.problem.predict(x0, guess_u)
+        if lay.structured:  # dynamically consistent states; z_0 = [x0, u_prev] via bounds
+            z0 = np.concatenate([x0, u_prev])
+            io['lbx'][:nz] = io['ubx'][:nz] = z0
+            stages = lay.stage_view(guess)
+            stages[:, :nx] = guess_x[:-1]
+            stages[0, nx:nz] = u_prev
+            stages[1:, nx:nz] = guess_u[:-1]
+            guess[n * lay.x_stride:n * lay.x_stride + nx] = guess_x[-1]
+            guess[n * lay.x_stride + nx:] = guess_u[-1]
+        return guess_x[1:, :d]
+
+    def _set_parameters(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
+                        ref_vel: np.ndarray, centers: np.ndarray,
+                        radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Write the parameter vector; return its obstacle slots (centres, inflated radii).
+
+        ``centers`` and ``radii`` are the selected obstacles (at most K); the unused slots
+        hold dummies of radius 0 far away from the chaser.
+        """
+        lay = self._layout
+        param = self._io['p']
+        param[:lay.p_ref] = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel()])
+        obs_c, obs_r = lay.obstacle_views(param)
+        obs_c[:] = x0[:lay.dim]
+        obs_c[:, 0] += DUMMY_OFFSET_M  # far-away dummies of radius 0 fill unused slots
+        obs_r[:] = 0.0
+        obs_c[:centers.shape[0]] = centers
+        obs_r[:radii.shape[0]] = radii + self.config.keepout_margin
+        return obs_c, obs_r
+
+    def _call(self) -> None:
+        """Run the CasADi function on the bound arrays (zero-copy)."""
+        if self._first_call:  # qpOASES prints its banner again when its memory is set up
+            with quiet_stdout():
+                self._eval()
+            self._first_call = False
+        else:
+            self._eval()
+
+    def _read_status(self) -> tuple[bool, str, int]:
+        """``(ok, status, iterations)`` of the last call; not ok on a non-finite solution."""
+        io = self._io
+        code = self._buf.ret()
+        if self.problem.rti and code == 0:  # one SQP step: the QP's success is the step's
+            ok, status, iterations = True, RTI_STATUS, 1
+        else:
+            stats = self._buf.stats()
+            status = str(stats.get('return_status', 'unknown'))
+            iterations = 1 if self.problem.rti else int(stats.get('iter_count', 0) or 0)
+            ok = code == 0 and bool(stats.get('success', False))
+        if ok and not (all_finite(io['x']) and all_finite(io['lam_x'])
+                       and all_finite(io['lam_g'])):
+            ok, status = False, f'{status} (non-finite solution)'
+        return ok, status, iterations
+
+    def _take_plan(self) -> tuple[np.ndarray, float]:
+        """The solved commands clipped to the box (kept for the fallback) and the max slack."""
+        cfg, lay = self.config, self._layout
+        stages = lay.stage_view(self._io['x'])
+        u_plan = np.minimum(np.maximum(stages[:, lay.u_col:lay.u_col + lay.dim], -cfg.a_max),
+                            cfg.a_max)
+        max_slack = max(float(stages[:, lay.u_col + lay.dim].max()), 0.0)
+        self._plan_prev = u_plan
+        self._plan_age = 0
+        return u_plan, max_slack
+
+    def _fallback(self, x0: np.ndarray) -> tuple[np.ndarray, str]:
+        """Commands of the shifted previous plan while one is left, else brake in the box."""
+        cfg = self.config
+        n, d = cfg.horizon, self.dim
+        if self._plan_prev is not None and self._plan_age + 1 < n:
+            self._plan_age += 1
+            remaining = self._plan_prev[self._plan_age:]
+            u_plan = np.vstack([remaining, np.zeros((n - remaining.shape[0], d))])
+            return u_plan, FALLBACK_SHIFTED
+        self._plan_prev = None
+        u_plan = np.zeros((n, d))
+        x = x0.copy()
+        for k in range(n):
+            u_plan[k] = self.brake_command(x[d:])
+            x = self.a_d @ x + self.b_d @ u_plan[k]
+        return u_plan, FALLBACK_BRAKE
+
+
+def nearest_obstacles(points: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                      k: int) -> np.ndarray:
+    """Ascending indices of the (at most ``k``) spheres whose surface is closest to ``points``.
+
+    ``points`` (P, dim) are the positions the OCP looks at (the guessed horizon and the
+    reference); ``centers`` (M, dim), ``radii`` (M,) in m.
+    """
+    if centers.shape[0] <= k:
+        return np.arange(centers.shape[0])
+    dist2 = ((centers * centers).sum(axis=1)[:, None] + (points * points).sum(axis=1)[None, :]
+             - 2.0 * centers @ points.T)  # m^2, (M, P)
+    clearance = np.sqrt(np.maximum(dist2.min(axis=1), 0.0)) - radii
+    # ascending indices: the slot order changes only when the selected set changes, so
+    # the warm start (and the QP solver's active set) stays meaningful
+    return np.sort(np.argpartition(clearance, k - 1)[:k])
+
+
+def _shift_into(dst: np.ndarray, src: np.ndarray, n: int, stride: int, tail: int) -> None:
+    """``dst`` = per-stage blocks of ``src`` one stage earlier, the last stage repeated."""
+    body = n * stride
+    dst[:body - stride] = src[stride:body]
+    dst[body - stride:body] = src[body - stride:body]
+    dst[body:body + tail] = src[body:body + tail]
+
+
+def _violation(pos: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
+    """Deepest penetration (m) of the points ``pos`` into the inflated circles."""
+    dist = np.linalg.norm(pos[:, None, :] - centers[None, :, :], axis=2)
+    return float(max(np.max(radii[None, :] - dist), 0.0))
+
+
+def _checked(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
+    if not all_finite(arr):
+        raise ValueError(f'{name} must be finite (no NaN or inf)')
+    return arr
