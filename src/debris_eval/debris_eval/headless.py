@@ -173,7 +173,8 @@ def mission_controller(params: MissionParams, dim: int,
                        solver: NmpcSolver | None = None) -> LegController:
     """The NMPC node's controller for ``params`` (a given ``solver`` is reused as is)."""
     c = params.controller
-    return LegController(c.nmpc, dim, c.v_cruise_mps, c.a_ref_mps2, solver)
+    return LegController(c.nmpc, dim, c.v_cruise_mps, c.a_ref_mps2, solver,
+                         reference=c.reference, trajectory=c.trajectory)
 
 
 class PdTracker:

@@ -1,10 +1,21 @@
 """The leg controller: what the NMPC node does once per control period (no ROS).
 
 :class:`LegController` holds the current leg (checked against the keep-out spheres), the
-reference along it (:class:`~nmpc_controller.reference.PathReference`), the solver and its
-previous command, the control-period rule and the dead-reckoning brake used while the
-odometry is stale. The NMPC node only converts messages, synchronises with the planner, times
-and publishes; the headless loop composes the same object.
+reference along it, the solver and its previous command, the control-period rule and the
+dead-reckoning brake used while the odometry is stale. The NMPC node only converts messages,
+synchronises with the planner, times and publishes; the headless loop composes the same
+object.
+
+Two references (``reference``):
+
+* ``fuel_optimal`` (default): on the first step of a leg the minimum-fuel trajectory from the
+  measured state to rest at the goal is solved in the homotopy class of the planned path
+  (:mod:`nmpc_controller.trajectory`); the NMPC tracks it in time with its commands as
+  feed-forward. The leg's duration is the one the speed profile would take over the path
+  (``v_cruise_mps``, ``a_ref_mps2``). The trajectory is solved again from the current state
+  when the tracking error exceeds ``trajectory.replan_error_m``; if it cannot be solved the
+  leg falls back to path following (counted).
+* ``path``: the paper's path following (:class:`~nmpc_controller.reference.PathReference`).
 """
 from __future__ import annotations
 
@@ -12,15 +23,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from debris_core.geometry import path_clearance, path_length
+from debris_core.geometry import path_clearance, path_length, path_remainder
 from debris_core.status import NmpcStatus
 from debris_core.units import NS_PER_S
 from nmpc_controller.ocp import NmpcConfig
 from nmpc_controller.reference import PathReference
 from nmpc_controller.solver import NmpcResult, NmpcSolver
+from nmpc_controller.trajectory import (fuel_optimal_trajectory, leg_duration,
+                                        TrajectoryConfig, TrajectoryError,
+                                        TrajectoryReference)
 
 DUE_FRACTION = 0.999        # a sample this fraction of a period after the last command is due
 STOPPED_SPEED_MPS = 1e-3    # m/s, dead-reckoned speed below which braking ends
+REFERENCE_FUEL_OPTIMAL = 'fuel_optimal'
+REFERENCE_PATH = 'path'
+REFERENCES = (REFERENCE_FUEL_OPTIMAL, REFERENCE_PATH)
 
 
 class PathRejected(ValueError):
@@ -51,12 +68,21 @@ class LegController:
     """Tracks the current leg with the NMPC, one command per control period."""
 
     def __init__(self, config: NmpcConfig, dim: int, v_cruise_mps: float, a_ref_mps2: float,
-                 solver: NmpcSolver | None = None) -> None:
+                 solver: NmpcSolver | None = None, reference: str = REFERENCE_PATH,
+                 trajectory: TrajectoryConfig | None = None) -> None:
+        if reference not in REFERENCES:
+            raise ValueError(f'reference must be one of {REFERENCES}, got {reference!r}')
         self.config = config
         self.dim = int(dim)
         self.v_cruise_mps = float(v_cruise_mps)
         self.a_ref_mps2 = float(a_ref_mps2)
         self.solver = solver if solver is not None else NmpcSolver(config, dim)
+        self.reference_mode = reference
+        self.trajectory_config = trajectory if trajectory is not None else TrajectoryConfig()
+        self.trajectory: TrajectoryReference | None = None  # the leg's, fuel_optimal mode
+        self.counters = {'trajectories': 0, 'trajectory_replans': 0,
+                         'trajectory_failures': 0}
+        self.last_trajectory_error = ''
         self.centers = np.zeros((0, self.dim))   # m
         self.radii = np.zeros(0)                  # m
         self.path: tuple[int, np.ndarray] | None = None   # (stamp ns, points (k, dim) m)
@@ -107,15 +133,48 @@ class LegController:
         """The command answering state ``x = [p, v]`` (m, m/s) sampled at ``stamp_ns``."""
         if self.path is None:
             raise RuntimeError('step() needs a leg (adopt_path first)')
-        if self.path[0] != self._reference_stamp:
+        d, cfg = self.dim, self.config
+        new_leg = self.path[0] != self._reference_stamp
+        if new_leg:
             self.reference = PathReference(self.path[1], self.v_cruise_mps, self.a_ref_mps2)
             self._reference_stamp = self.path[0]
-        d, cfg = self.dim, self.config
-        ref_pos, ref_vel = self.reference.horizon(x[:d], cfg.horizon, cfg.dt, velocity=x[d:])
-        result = self.solver.solve(x, self.u_prev, ref_pos, ref_vel, self.centers, self.radii)
+            self.trajectory = None
+        u_ref = None
+        if self.reference_mode == REFERENCE_FUEL_OPTIMAL:
+            self._update_trajectory(stamp_ns, x, new_leg)
+        if self.trajectory is not None:
+            ref_pos, ref_vel, u_ref = self.trajectory.horizon(stamp_ns, cfg.horizon, cfg.dt)
+        else:
+            ref_pos, ref_vel = self.reference.horizon(x[:d], cfg.horizon, cfg.dt,
+                                                      velocity=x[d:])
+        result = self.solver.solve(x, self.u_prev, ref_pos, ref_vel, self.centers, self.radii,
+                                   u_ref=u_ref)
         self.u_prev = result.u
         self.last_cmd_stamp_ns = int(stamp_ns)
         return ControlStep(result.u, result)
+
+    def _update_trajectory(self, stamp_ns: int, x: np.ndarray, new_leg: bool) -> None:
+        """Solve the leg's fuel-optimal trajectory when it starts or the error grows."""
+        d = self.dim
+        if not new_leg and self.trajectory is None:
+            return  # this leg could not be solved: it is flown by path following
+        if not new_leg and (self.trajectory.error_m(stamp_ns, x[:d])
+                            <= self.trajectory_config.replan_error_m):
+            return
+        seed = path_remainder(self.path[1], x[:d])
+        speed = min(float(np.linalg.norm(x[d:])), self.v_cruise_mps)
+        duration = leg_duration(path_length(seed), self.v_cruise_mps, self.a_ref_mps2, speed)
+        try:
+            traj = fuel_optimal_trajectory(x, self.path[1][-1], seed, self.centers, self.radii,
+                                           self.solver.model, self.config.dt, duration,
+                                           self.config.a_max, self.trajectory_config)
+        except TrajectoryError as exc:
+            self.counters['trajectory_failures'] += 1
+            self.last_trajectory_error = str(exc)
+            self.trajectory = None
+            return
+        self.counters['trajectories' if new_leg else 'trajectory_replans'] += 1
+        self.trajectory = TrajectoryReference(traj, stamp_ns)
 
     def reset(self) -> None:
         """Odometry time went backwards: drop the warm start, the period and the reference."""
@@ -123,6 +182,7 @@ class LegController:
         self.last_cmd_stamp_ns = None
         self.u_prev = np.zeros(self.dim)
         self._reference_stamp = None
+        self.trajectory = None
 
     # -- stale odometry --------------------------------------------------------------------
     def begin_dead_reckoning(self, x: np.ndarray, since_ns: int) -> None:

@@ -8,7 +8,8 @@ start, obstacle selection, fallbacks) is ``nmpc_controller.solver``.
 Optimal control problem, solved once per control period (stages ``k = 0 .. N-1``, map frame,
 SI units)::
 
-    min  sum_k  lambda_1 |u_k|^2 + lambda_2 |u_k - u_{k-1}|^2 + rho_1 sigma_k + rho_2 sigma_k^2
+    min  sum_k  lambda_1 |u_k - u_ref_k|^2 + lambda_2 |u_k - u_{k-1}|^2
+                + rho_1 sigma_k + rho_2 sigma_k^2
        + sum_{k=1..N} w_track |p_k - r_k|^2 + w_velocity |v_k - v_ref_k|^2
        + w_terminal (|p_N - r_N|^2 + |v_N - v_ref_N|^2)
     s.t. x_{k+1} = A_d x_k + B_d u_k                   (exact ZOH of debris_core's model)
@@ -16,7 +17,9 @@ SI units)::
          |p_{k+1} - c_j| + sigma_k >= r_j + margin,  sigma_k >= 0   (soft keep-out, K nearest)
 
 The tracking, effort (``lambda_1``) and smoothness (``lambda_2``, ``u_{-1}`` = the command
-applied last) terms are eq. 8 of the paper; the velocity and terminal terms, the box and the
+applied last) terms are eq. 8 of the paper (with the feed-forward ``u_ref = 0``; a
+time-parametrised reference gives its commands as ``u_ref``, so the effort term weighs the
+correction, not the manoeuvre); the velocity and terminal terms, the box and the
 keep-out constraints go beyond it (arrive at rest, thruster saturation, collision avoidance).
 The slack keeps every subproblem feasible; its L1 weight makes it an exact penalty.
 
@@ -157,8 +160,8 @@ class NmpcLayout:
     with ``w_k = [u_k, sigma_k]`` starting at column ``u_col``. Constraint vector: ``N`` rows
     of ``g_stride`` (structured: the dynamics gap of the stage, then its ``n_obs`` keep-out
     rows; condensed: the keep-out rows only). Parameter vector: ``[x0, u_prev, vec(ref_pos),
-    vec(ref_vel)]`` (``p_ref`` entries), the obstacle centres (``n_obs`` x ``dim``, from
-    ``p_ref``) and the inflated radii (``n_obs``, from ``p_rad``).
+    vec(ref_vel), vec(u_ref)]`` (``p_ref`` entries), the obstacle centres (``n_obs`` x
+    ``dim``, from ``p_ref``) and the inflated radii (``n_obs``, from ``p_rad``).
     """
 
     def __init__(self, horizon: int, dim: int, n_obs: int, structured: bool) -> None:
@@ -176,7 +179,7 @@ class NmpcLayout:
             self.x_stride, self.x_tail = self.nw, 0
             self.g_stride = n_obs
         self.u_col = self.x_stride - self.nw  # column of u_k in a stage row
-        self.p_ref = 2 * dim + dim + 2 * horizon * dim  # parameter offsets: obstacle centres,
+        self.p_ref = 2 * dim + dim + 3 * horizon * dim  # parameter offsets: obstacle centres,
         self.p_rad = self.p_ref + n_obs * dim           # radii
         self.n_param = self.p_rad + n_obs
         self.n_var = horizon * self.x_stride + self.x_tail
@@ -274,11 +277,12 @@ class NmpcProblem:
         u_last = ca.SX.sym('u_last', d)
         ref_pos = ca.SX.sym('ref_pos', d, n)  # column k-1 is r_k
         ref_vel = ca.SX.sym('ref_vel', d, n)
+        u_ref = ca.SX.sym('u_ref', d, n)      # column k: the feed-forward of u_k
         obs_c = ca.SX.sym('obs_c', d, k_obs)
         obs_r = ca.SX.sym('obs_r', k_obs)
         # numpy row-major ravel of (n, d) / (k, d) arrays == CasADi column-major (d, n) / (d, k)
-        param = ca.vertcat(x_init, u_last, ca.vec(ref_pos), ca.vec(ref_vel), ca.vec(obs_c),
-                           obs_r)
+        param = ca.vertcat(x_init, u_last, ca.vec(ref_pos), ca.vec(ref_vel), ca.vec(u_ref),
+                           ca.vec(obs_c), obs_r)
 
         w = [ca.SX.sym(f'w{k}', lay.nw) for k in range(n)]
         z = [ca.SX.sym(f'z{k}', lay.nz) for k in range(n + 1)] if structured else []
@@ -297,7 +301,8 @@ class NmpcProblem:
                 gap = x_next[:d] - obs_c[:, j]
                 cons.append(ca.sqrt(ca.dot(gap, gap) + DISTANCE_EPS_M2) + sig_k - obs_r[j])
             du = u_k - up_k
-            cost += (cfg.ctrl_effort_weight * ca.dot(u_k, u_k)
+            dev = u_k - u_ref[:, k]
+            cost += (cfg.ctrl_effort_weight * ca.dot(dev, dev)
                      + cfg.smoothness_weight * ca.dot(du, du)
                      + cfg.slack_weight * sig_k + cfg.slack_weight_l2 * sig_k ** 2)
             if structured:

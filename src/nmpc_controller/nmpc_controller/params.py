@@ -7,7 +7,9 @@ from debris_core.checks import is_positive_real
 from debris_core.config import ConfigError, setting
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.odometry import OdometryInput
+from nmpc_controller.controller import REFERENCES
 from nmpc_controller.ocp import NmpcConfig
+from nmpc_controller.trajectory import TrajectoryConfig
 
 
 @dataclass(frozen=True)
@@ -18,8 +20,11 @@ class ControllerParams:
     """Spatial axes of the world: 2 or 3."""
     frame_id: str = 'map'
     """Frame of the commands (the odometry's world frame)."""
+    reference: str = setting('fuel_optimal', choices=REFERENCES)
+    """fuel_optimal: minimum-fuel trajectory in the leg's homotopy class, tracked in time with
+    feed-forward; path: the paper's path following with a trapezoid speed profile."""
     v_cruise_mps: float = setting(0.4, range=(0.0, 1.0e3))
-    """m/s, reference cruise speed along a leg."""
+    """m/s, cruise speed of the speed profile (path); sets each leg's duration (both)."""
     a_ref_mps2: float = setting(0.08, range=(0.0, 1.0e3))
     """m/s^2, reference acceleration and braking of the speed profile (below nmpc.a_max)."""
     sync_with_planner: bool = True
@@ -34,6 +39,8 @@ class ControllerParams:
     """... and this many /nmpc/status subscribers."""
     odometry: OdometryInput = setting(default_factory=OdometryInput, flatten=True)
     """Odometry subscription and plausibility limits (top-level parameters)."""
+    trajectory: TrajectoryConfig = setting(default_factory=TrajectoryConfig)
+    """Tuning of the fuel-optimal reference (trajectory.*)."""
     nmpc: NmpcConfig = setting(default_factory=NmpcConfig)
     """Controller tuning (nmpc.*)."""
 

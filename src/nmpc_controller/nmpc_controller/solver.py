@@ -75,6 +75,7 @@ class NmpcSolver:
             # persistent numpy arrays bound once to the solver's inputs and outputs
             self._buf, self._eval = function.buffer()
         self._first_call = True
+        self._zero_u_ref = np.zeros((config.horizon, self.dim))
         self._io: dict[str, np.ndarray] = {}
         for i, name in enumerate(function.name_in()):
             self._io[name] = np.zeros(function.nnz_in(i))
@@ -96,22 +97,26 @@ class NmpcSolver:
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
               ref_vel: np.ndarray, obstacle_centers: np.ndarray,
-              obstacle_radii: np.ndarray) -> NmpcResult:
+              obstacle_radii: np.ndarray, u_ref: np.ndarray | None = None) -> NmpcResult:
         """Solve the OCP from state ``x0`` and return the command to apply now.
 
         ``x0`` (2 dim,) is [p, v]; ``u_prev`` (dim,) the command applied last; ``ref_pos``
         and ``ref_vel`` (N, dim) the reference at steps 1..N; ``obstacle_centers`` (M, dim)
         and ``obstacle_radii`` (M,) any number M >= 0 of spheres (the K nearest to the
-        horizon enter the OCP). The returned ``u`` is always finite and inside the box.
+        horizon enter the OCP); ``u_ref`` (N, dim) the feed-forward commands of a
+        time-parametrised reference (None: zero, the paper's eq. 8). The returned ``u`` is
+        always finite and inside the box.
         """
         t_start = time.perf_counter()
         x0, u_prev, ref_pos, ref_vel, centers, radii = self._check_inputs(
             x0, u_prev, ref_pos, ref_vel, obstacle_centers, obstacle_radii)
+        u_ref = (self._zero_u_ref if u_ref is None
+                 else _checked('u_ref', u_ref, (self.config.horizon, self.dim)))
         guess_pos = self._warm_start(x0, u_prev)
         chosen = nearest_obstacles(np.concatenate([guess_pos, ref_pos]), centers, radii,
                                    self.config.max_obstacles)
-        obs_c, obs_r = self._set_parameters(x0, u_prev, ref_pos, ref_vel, centers[chosen],
-                                            radii[chosen])
+        obs_c, obs_r = self._set_parameters(x0, u_prev, ref_pos, ref_vel, u_ref,
+                                            centers[chosen], radii[chosen])
         self._call()
         ok, status, iterations = self._read_status()
         self._warm = ok
@@ -179,7 +184,7 @@ class NmpcSolver:
         return guess_x[1:, :d]
 
     def _set_parameters(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
-                        ref_vel: np.ndarray, centers: np.ndarray,
+                        ref_vel: np.ndarray, u_ref: np.ndarray, centers: np.ndarray,
                         radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Write the parameter vector; return its obstacle slots (centres, inflated radii).
 
@@ -188,7 +193,8 @@ class NmpcSolver:
         """
         lay = self._layout
         param = self._io['p']
-        param[:lay.p_ref] = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel()])
+        param[:lay.p_ref] = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel(),
+                                            u_ref.ravel()])
         obs_c, obs_r = lay.obstacle_views(param)
         obs_c[:] = x0[:lay.dim]
         obs_c[:, 0] += DUMMY_OFFSET_M  # far-away dummies of radius 0 fill unused slots
