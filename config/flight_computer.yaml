@@ -35,8 +35,20 @@ apf_planner:
 nmpc_controller:
   ros__parameters:
     frame_id: map             # frame of the commands: must be the flight computer's nav frame
-    v_cruise_mps: 0.4         # m/s, reference cruise speed along the leg
-    a_ref_mps2: 0.08          # m/s^2, reference acceleration/braking (below a_max)
+    reference: fuel_optimal   # minimum-fuel trajectory per leg, tracked with feed-forward
+    v_cruise_mps: 0.4         # m/s: with a_ref_mps2, sets each leg's duration (time law)
+    a_ref_mps2: 0.08          # m/s^2
+    estimator: kalman         # the odometry filtered on the prediction model
+    kalman:
+      position_sigma_m: 0.005   # m, the navigation filter's position noise per axis
+      velocity_sigma_mps: 0.002 # m/s
+      accel_sigma_mps2: 0.002   # m/s^2, unmodelled acceleration
+    trajectory:
+      accel_fraction: 0.8       # of a_max for the trajectory (the rest for feedback)
+      keepout_margin_m: 0.1     # m from every sphere surface
+      obstacle_range_m: 2.0     # m, spheres this close to the leg enter its keep-out
+      scp_iterations: 3
+      replan_error_m: 0.3       # m, solve again from the current state beyond this error
     sync_with_planner: false  # free running: one step per control period of odometry time
     sync_timeout_s: 5.0       # s wall: after this without a planner status, keep the last leg
     odom_reliability: best_effort  # hears best-effort and reliable odometry publishers
@@ -50,8 +62,8 @@ nmpc_controller:
       w_track: 1.0            # paper eq. 8
       w_velocity: 1.0
       w_terminal: 5.0
-      ctrl_effort_weight: 1.0   # lambda_1
-      smoothness_weight: 10.0   # lambda_2
+      ctrl_effort_weight: 10.0  # on the deviation from the trajectory's feed-forward
+      smoothness_weight: 0.0
       keepout_margin: 0.1       # m
       max_obstacles: 8
       solver: sqp_qpoases

@@ -49,6 +49,7 @@ apf_planner:
 nmpc_controller:
   ros__parameters:
     frame_id: lvlh
+    reference: fuel_optimal   # minimum-fuel trajectory per leg (CW model), with feed-forward
     v_cruise_mps: 0.15        # m/s, proximity-operations speed at 100 m ranges
     a_ref_mps2: 0.005         # m/s^2, reference acceleration/braking (a quarter of a_max:
                               # leaves room for the CW terms, ~1e-3 m/s^2 here)
@@ -59,6 +60,17 @@ nmpc_controller:
     # odometry. It must exceed the 2 s step: /clock ticks 2 s ahead just before each
     # odometry sample, and a brake command would then answer the simulator instead of the NMPC
     odom_timeout_s: 10.0
+    estimator: kalman
+    kalman:
+      position_sigma_m: 0.05    # m, relative navigation noise per axis
+      velocity_sigma_mps: 0.001 # m/s
+      accel_sigma_mps2: 0.0002  # m/s^2, unmodelled (J2, drag differences)
+    trajectory:
+      accel_fraction: 0.8
+      keepout_margin_m: 3.0     # m, as the planner's safety margin
+      obstacle_range_m: 60.0    # m (the default world's 2 m x 30)
+      scp_iterations: 3
+      replan_error_m: 5.0       # m
     nmpc:
       model: clohessy_wiltshire   # prediction model; double_integrator = model mismatch
       mean_motion: 0.0011189625420927217   # rad/s, as the plant (0 for double_integrator)

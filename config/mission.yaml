@@ -37,8 +37,20 @@ apf_planner:
 nmpc_controller:
   ros__parameters:
     frame_id: map
-    v_cruise_mps: 0.4         # m/s, reference cruise speed along the leg
-    a_ref_mps2: 0.08          # m/s^2, reference acceleration/braking (below a_max)
+    reference: fuel_optimal   # minimum-fuel trajectory per leg, tracked with feed-forward
+    v_cruise_mps: 0.4         # m/s: with a_ref_mps2, sets each leg's duration (time law)
+    a_ref_mps2: 0.08          # m/s^2
+    estimator: kalman         # the odometry filtered on the prediction model
+    kalman:
+      position_sigma_m: 0.005   # m, navigation noise per axis
+      velocity_sigma_mps: 0.001 # m/s
+      accel_sigma_mps2: 0.002   # m/s^2, unmodelled acceleration
+    trajectory:
+      accel_fraction: 0.8       # of a_max for the trajectory (the rest for feedback)
+      keepout_margin_m: 0.1     # m from every sphere surface
+      obstacle_range_m: 2.0     # m, spheres this close to the leg enter its keep-out
+      scp_iterations: 3
+      replan_error_m: 0.3       # m, solve again from the current state beyond this error
     sync_with_planner: true   # lockstep: wait for the planner's answer to each odometry
     sync_timeout_s: 5.0       # s wall
     odom_reliability: reliable
@@ -49,8 +61,8 @@ nmpc_controller:
       w_track: 1.0            # paper eq. 8
       w_velocity: 1.0
       w_terminal: 5.0
-      ctrl_effort_weight: 1.0   # lambda_1
-      smoothness_weight: 10.0   # lambda_2
+      ctrl_effort_weight: 10.0  # on the deviation from the trajectory's feed-forward
+      smoothness_weight: 0.0    # (the paper's eq. 8: 1 and 10, config/paper.yaml)
       keepout_margin: 0.1       # m
       max_obstacles: 8
       solver: sqp_qpoases     # condensed QP, qpOASES hot start (make bench-nmpc)

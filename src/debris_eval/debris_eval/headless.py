@@ -174,7 +174,8 @@ def mission_controller(params: MissionParams, dim: int,
     """The NMPC node's controller for ``params`` (a given ``solver`` is reused as is)."""
     c = params.controller
     return LegController(c.nmpc, dim, c.v_cruise_mps, c.a_ref_mps2, solver,
-                         reference=c.reference, trajectory=c.trajectory)
+                         reference=c.reference, trajectory=c.trajectory,
+                         estimator=c.kalman if c.estimator == 'kalman' else None)
 
 
 class PdTracker:
@@ -302,14 +303,37 @@ class _TimedPlanner:
         return plan
 
 
+@dataclass(frozen=True)
+class NavigationNoise:
+    """Gaussian errors of the navigation solution (odometry = truth + noise, per axis)."""
+
+    position_sigma_m: float = 0.0
+    """m, standard deviation of each position axis."""
+    velocity_sigma_mps: float = 0.0
+    """m/s, standard deviation of each velocity axis."""
+    seed: int = 0
+    """Seed of the noise (numpy default_rng): flights are repeatable."""
+
+    def __post_init__(self) -> None:
+        """Both deviations finite and >= 0."""
+        for name in ('position_sigma_m', 'velocity_sigma_mps'):
+            value = getattr(self, name)
+            if not (is_positive_real(value) or value == 0.0):
+                raise ValueError(f'NavigationNoise.{name} must be a finite number >= 0, '
+                                 f'got {value!r}')
+
+
 def fly_mission(world: World, params: MissionParams | None = None, *,
                 order: list[int] | None = None, planner: LegPlanner | None = None,
-                tracker: Tracker | None = None) -> Flight:
+                tracker: Tracker | None = None,
+                noise: NavigationNoise | None = None) -> Flight:
     """Fly ``world`` headless; defaults are the mission graph (ApfLegPlanner + NMPC).
 
     ``order`` (target indices) defaults to :func:`mission_order` (the queue node's ordering);
     ``planner`` to the planner node's :class:`ApfLegPlanner`; ``tracker`` to a fresh
-    :func:`mission_controller` (one solver per mission, as one node per mission).
+    :func:`mission_controller` (one solver per mission, as one node per mission). With
+    ``noise`` the planner and the controller see the true state plus navigation noise; the
+    flight records the true state.
     """
     params = params if params is not None else load_mission_params()
     if not isinstance(world, World):
@@ -334,6 +358,10 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
     sim = ChaserSimulator(plant, sim_params.dt, sim_params.a_max,
                           np.concatenate([world.dock, np.zeros(dim)]))
     max_ns = int(round(sim_params.max_sim_time_s * NS_PER_S))
+    rng = np.random.default_rng(noise.seed) if noise is not None else None
+    sigma = (np.concatenate([np.full(dim, noise.position_sigma_m),
+                             np.full(dim, noise.velocity_sigma_mps)])
+             if noise is not None else None)
 
     ts, xs, odom_wall = [], [], []
     cmd_t, cmd_u, cmd_wall, ctrl_s, ctrl_steps = [], [], [], [], []
@@ -346,6 +374,8 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
         ts.append(stamp_ns / NS_PER_S)
         xs.append(x)
         odom_wall.append(time.perf_counter_ns())
+        if rng is not None:
+            x = x + sigma * rng.standard_normal(2 * dim)  # what the navigation reports
         # -- planner step (what planner_node runs for this sample)
         obs = supervisor.observe(stamp_ns, x)
         if obs.capture is not None:
@@ -454,6 +484,6 @@ def flight_metrics(flight: Flight, capture_radius_m: float) -> dict:
 
 __all__ = [
     'MissionParams', 'load_mission_params', 'LegPlan', 'LegPlanner', 'Tracker',
-    'mission_order', 'mission_controller', 'PdTracker', 'Flight', 'fly_mission',
+    'mission_order', 'mission_controller', 'PdTracker', 'Flight', 'fly_mission', 'NavigationNoise',
     'flight_recording', 'flight_metrics', 'STATE_COMPLETE', 'STATE_FAILED', 'STATE_TIMEOUT',
 ]

@@ -26,6 +26,7 @@ import numpy as np
 from debris_core.geometry import path_clearance, path_length, path_remainder
 from debris_core.status import NmpcStatus
 from debris_core.units import NS_PER_S
+from nmpc_controller.estimator import EstimatorConfig, OdometryFilter
 from nmpc_controller.ocp import NmpcConfig
 from nmpc_controller.reference import PathReference
 from nmpc_controller.solver import NmpcResult, NmpcSolver
@@ -69,7 +70,8 @@ class LegController:
 
     def __init__(self, config: NmpcConfig, dim: int, v_cruise_mps: float, a_ref_mps2: float,
                  solver: NmpcSolver | None = None, reference: str = REFERENCE_PATH,
-                 trajectory: TrajectoryConfig | None = None) -> None:
+                 trajectory: TrajectoryConfig | None = None,
+                 estimator: EstimatorConfig | None = None) -> None:
         if reference not in REFERENCES:
             raise ValueError(f'reference must be one of {REFERENCES}, got {reference!r}')
         self.config = config
@@ -83,6 +85,9 @@ class LegController:
         self.counters = {'trajectories': 0, 'trajectory_replans': 0,
                          'trajectory_failures': 0}
         self.last_trajectory_error = ''
+        # the input stage: the odometry filtered on the prediction model (None: raw odometry)
+        self.estimator = (OdometryFilter(self.solver.model, estimator)
+                          if estimator is not None else None)
         self.centers = np.zeros((0, self.dim))   # m
         self.radii = np.zeros(0)                  # m
         self.path: tuple[int, np.ndarray] | None = None   # (stamp ns, points (k, dim) m)
@@ -130,9 +135,11 @@ class LegController:
         return self.last_cmd_stamp_ns is None or stamp_ns >= self.last_cmd_stamp_ns + self._due_ns
 
     def step(self, stamp_ns: int, x: np.ndarray) -> ControlStep:
-        """The command answering state ``x = [p, v]`` (m, m/s) sampled at ``stamp_ns``."""
+        """The command answering the odometry ``x = [p, v]`` (m, m/s) sampled at ``stamp_ns``."""
         if self.path is None:
             raise RuntimeError('step() needs a leg (adopt_path first)')
+        if self.estimator is not None:
+            x = self.estimator.update(stamp_ns, x, self.u_prev)
         d, cfg = self.dim, self.config
         new_leg = self.path[0] != self._reference_stamp
         if new_leg:
@@ -183,6 +190,8 @@ class LegController:
         self.u_prev = np.zeros(self.dim)
         self._reference_stamp = None
         self.trajectory = None
+        if self.estimator is not None:
+            self.estimator.reset()
 
     # -- stale odometry --------------------------------------------------------------------
     def begin_dead_reckoning(self, x: np.ndarray, since_ns: int) -> None:
@@ -191,8 +200,10 @@ class LegController:
         self._stale_since_ns = int(since_ns)
 
     def end_dead_reckoning(self) -> None:
-        """Fresh odometry: the NMPC takes over again."""
+        """Fresh odometry: the NMPC takes over again (the filter restarts from it)."""
         self.stale_state = None
+        if self.estimator is not None:
+            self.estimator.reset()
 
     def dead_reckoning_command(self, now_ns: int) -> np.ndarray:
         """Brake on the state dead reckoned to ``now_ns``; zero thrust once stopped.

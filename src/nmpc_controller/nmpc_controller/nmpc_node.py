@@ -71,7 +71,8 @@ class NmpcNode(Node):
         self.dim = p.dim
         self.config = p.nmpc
         self.controller = LegController(p.nmpc, p.dim, p.v_cruise_mps, p.a_ref_mps2,
-                                        reference=p.reference, trajectory=p.trajectory)
+                                        reference=p.reference, trajectory=p.trajectory,
+                                        estimator=p.kalman if p.estimator == 'kalman' else None)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.odom: tuple[int, np.ndarray, float] | None = None  # stamp ns, state, wall s

@@ -8,6 +8,7 @@ from debris_core.config import ConfigError, setting
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.odometry import OdometryInput
 from nmpc_controller.controller import REFERENCES
+from nmpc_controller.estimator import EstimatorConfig, ESTIMATORS
 from nmpc_controller.ocp import NmpcConfig
 from nmpc_controller.trajectory import TrajectoryConfig
 
@@ -39,6 +40,10 @@ class ControllerParams:
     """... and this many /nmpc/status subscribers."""
     odometry: OdometryInput = setting(default_factory=OdometryInput, flatten=True)
     """Odometry subscription and plausibility limits (top-level parameters)."""
+    estimator: str = setting('kalman', choices=ESTIMATORS)
+    """Input stage: kalman (filter the odometry on the prediction model) or none (raw)."""
+    kalman: EstimatorConfig = setting(default_factory=EstimatorConfig)
+    """Noise levels of the odometry filter (kalman.*)."""
     trajectory: TrajectoryConfig = setting(default_factory=TrajectoryConfig)
     """Tuning of the fuel-optimal reference (trajectory.*)."""
     nmpc: NmpcConfig = setting(default_factory=NmpcConfig)

@@ -1,0 +1,90 @@
+"""The controller's input stage: a Kalman filter of the odometry on the prediction model.
+
+The navigation solution (position and velocity) is noisy; fed to the NMPC directly, the noise
+becomes thrust (delta-v). :class:`OdometryFilter` blends each sample with the prediction of
+the previous estimate under the command that was applied, using the same linear model the
+NMPC predicts with (double integrator, or Clohessy-Wiltshire in orbit):
+
+    predict:  x- = A(dt) x + B(dt) u,     P- = A P A' + Q(dt)
+    update:   K = P- (P- + R)^-1,         x = x- + K (z - x-),    P = (I - K) P-
+
+``R`` is the navigation noise (``position_sigma_m``, ``velocity_sigma_mps`` per axis), ``Q`` a
+random acceleration of ``accel_sigma_mps2`` per axis held over each interval (model errors,
+thruster errors). No ROS; numpy in, numpy out.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from debris_core.config import ConfigError, setting
+from debris_core.dynamics import LinearModel
+from debris_core.units import NS_PER_S
+
+ESTIMATORS = ('kalman', 'none')
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Tuning of the odometry filter (the ``estimator.*`` parameters)."""
+
+    position_sigma_m: float = setting(0.005, range=(0.0, 1.0e6))
+    """m, standard deviation of the navigation's position error, per axis."""
+    velocity_sigma_mps: float = setting(0.001, range=(0.0, 1.0e3))
+    """m/s, standard deviation of the navigation's velocity error, per axis."""
+    accel_sigma_mps2: float = setting(0.002, range=(0.0, 1.0e3))
+    """m/s^2, white acceleration disturbance of the model (unmodelled forces), per axis."""
+
+    def __post_init__(self) -> None:
+        """The noise levels are > 0 (a zero one would make the filter singular)."""
+        for name in ('position_sigma_m', 'velocity_sigma_mps', 'accel_sigma_mps2'):
+            if not getattr(self, name) > 0.0:
+                raise ConfigError(f'{name}: must be > 0, got {getattr(self, name)!r}')
+
+
+class OdometryFilter:
+    """Kalman filter of the state ``[p, v]`` on a linear model (see the module docstring)."""
+
+    def __init__(self, model: LinearModel, cfg: EstimatorConfig) -> None:
+        self.model = model
+        self.cfg = cfg
+        dim = model.dim
+        self._r = np.diag([cfg.position_sigma_m ** 2] * dim
+                          + [cfg.velocity_sigma_mps ** 2] * dim)
+        self._discrete: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the estimate (the next sample is taken as it is)."""
+        self.x: np.ndarray | None = None
+        self.p: np.ndarray | None = None
+        self.stamp_ns: int | None = None
+
+    def update(self, stamp_ns: int, z: np.ndarray, u_applied: np.ndarray) -> np.ndarray:
+        """Filter the sample ``z`` at ``stamp_ns``; ``u_applied`` was held since the last one."""
+        z = np.asarray(z, dtype=float)
+        if self.x is None or stamp_ns <= self.stamp_ns:
+            self.x, self.p, self.stamp_ns = z.copy(), self._r.copy(), int(stamp_ns)
+            return self.x.copy()
+        a_d, b_d, q = self._matrices(int(stamp_ns) - self.stamp_ns)
+        x_pred = a_d @ self.x + b_d @ np.asarray(u_applied, dtype=float)
+        p_pred = a_d @ self.p @ a_d.T + q
+        gain = np.linalg.solve((p_pred + self._r).T, p_pred.T).T
+        self.x = x_pred + gain @ (z - x_pred)
+        self.p = (np.eye(len(z)) - gain) @ p_pred
+        self.stamp_ns = int(stamp_ns)
+        return self.x.copy()
+
+    def _matrices(self, dt_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A, B and the process noise Q of an interval (cached: the period repeats)."""
+        cached = self._discrete.get(dt_ns)
+        if cached is None:
+            dt = dt_ns / NS_PER_S
+            a_d, b_d = self.model.discretize(dt)
+            # a random acceleration held over the interval (zero-order hold): Q = sigma^2 B B'
+            q = self.cfg.accel_sigma_mps2 ** 2 * (b_d @ b_d.T)
+            cached = (a_d, b_d, q)
+            if len(self._discrete) < 64:
+                self._discrete[dt_ns] = cached
+        return cached
