@@ -49,7 +49,7 @@ from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_core.ros import contract
-from debris_bag.bag import read_metadata
+from debris_bag.metadata import read_metadata
 from debris_testing.processes import start_recorder
 
 RESULT_PATH = Path(__file__).resolve().parent / 'results' / 'recorder.json'

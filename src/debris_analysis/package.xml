@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>debris_core</exec_depend>
+  <exec_depend>debris_bag</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'analyze = debris_analysis.analyze:main',
+            'regress = debris_analysis.regression:main',
         ],
     },
 )

@@ -13,7 +13,7 @@ from rosbags.typesys import get_typestore, Stores
 from std_msgs.msg import String
 
 from debris_core.ros import contract
-from debris_bag.bag import find_mcap_file, read_metadata
+from debris_bag.metadata import find_mcap_file, read_metadata
 from debris_testing.processes import start_recorder
 from debris_testing.fixtures import DEADLINE_S, wait_for
 

@@ -23,8 +23,9 @@ from rosbags.typesys import get_typestore, Stores
 import yaml
 
 from debris_core.ros import contract
-from debris_bag.bag import (BagWriter, BagWriterConfig, QosProfileRecord, find_mcap_file,
-                            read_metadata)
+from debris_bag.metadata import find_mcap_file, read_metadata
+from debris_bag.qos_profiles import QosProfileRecord
+from debris_bag.writer import BagWriter, BagWriterConfig
 from debris_testing.processes import start_recorder
 from debris_bag.repair import main as repair_main, repair_bag
 from debris_testing.fixtures import DEADLINE_S, wait_for

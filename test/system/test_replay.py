@@ -1,7 +1,8 @@
 """replay: a bag written with known log times comes back with its bytes, QoS and timing.
 
-The rate-1 and rate-10 cases run the replay node in this process (spun with the test's
-subscribers: no discovery between processes); --odom-only runs the executable.
+The rate-1 and rate-10 cases run the player in this process (spun with the test's
+subscribers: no discovery between processes); the open-loop regression runs ``regress`` as a
+process, which runs ``replay --odom-only`` as another.
 
 Timing tolerance (the machine is 2 shared, noisy cores): every message's arrival time after
 the first one's must be within TIMING_ABS_S + TIMING_REL * expected of the expected
@@ -30,8 +31,11 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_core.ros import contract
-from debris_bag.bag import BagWriter, QosProfileRecord
-from debris_bag.replay_node import main as replay_main, parse_options, ReplayNode, run
+from debris_analysis.regression import main as regress_main
+from debris_bag.player import Player
+from debris_bag.qos_profiles import QosProfileRecord
+from debris_bag.replay_node import main as replay_main, parse_options
+from debris_bag.writer import BagWriter
 from debris_testing.fixtures import DEADLINE_S, wait_for
 
 
@@ -129,10 +133,10 @@ class Inbox:
         return on_message
 
 
-def run_replay(node, domain: int, args: list[str], until) -> tuple[int, str]:
-    """Run the replay executable while spinning ``node``; return (exit code, output)."""
+def run_module(node, domain: int, module: str, args: list[str], until) -> tuple[int, str]:
+    """Run ``python -m module args`` while spinning ``node``; return (exit code, output)."""
     proc = subprocess.Popen(
-        [sys.executable, '-m', 'debris_bag.replay_node', *args],
+        [sys.executable, '-m', module, *args],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
         env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
     deadline = time.monotonic() + DEADLINE_S
@@ -146,7 +150,7 @@ def run_replay(node, domain: int, args: list[str], until) -> tuple[int, str]:
                 if finished or time.monotonic() - exited_at > IN_FLIGHT_S:
                     break
             if time.monotonic() > deadline:
-                raise AssertionError('timed out waiting for the replay')
+                raise AssertionError(f'timed out waiting for {module}')
         output = proc.communicate(timeout=DEADLINE_S)[0].decode()
     finally:
         if proc.poll() is None:
@@ -155,22 +159,21 @@ def run_replay(node, domain: int, args: list[str], until) -> tuple[int, str]:
     return proc.returncode, output
 
 
-def replay_in_process(node, args: list[str], until) -> int:
-    """Play with a ReplayNode spun together with ``node``; wait for ``until``."""
-    replay = ReplayNode(parse_options(args))
+def replay_in_process(node, args: list[str], until) -> None:
+    """Play with a Player spun together with ``node``; wait for ``until``."""
+    player = Player(parse_options(args))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    executor.add_node(replay)
+    executor.add_node(player)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     try:
-        code = run(replay)
+        player.run()
         wait_for(until, 'the replayed messages')
     finally:
         executor.shutdown()
         spinner.join()
-        replay.destroy_node()
-    return code
+        player.destroy_node()
 
 
 def assert_timing(received_ns: list[int], offsets_s: list[float], rate: float) -> None:
@@ -195,12 +198,11 @@ def test_rate_one_replays_bytes_timing_qos_remap_and_exclude(bag, ros_domain):
                 qos_seen[topic] = infos[0].qos_profile.durability
         return len(inbox.got['/test/remapped']) == len(OFFSETS_S)
 
-    code = replay_in_process(node, [
+    replay_in_process(node, [
         str(bag), '--rate', '1', '--topics', '/test/chatter', '/test/skip', '/test/latched',
         '--exclude', '/test/skip', '--remap', '/test/chatter:=/test/remapped',
         '--wait-for-subscribers', '--delay', '0.2'], done)
     node.destroy_node()
-    assert code == 0
     # the same CDR payload (the middleware may pad the end to 4 bytes)
     assert [text(d) for d, _ in inbox.got['/test/remapped']] == \
         [f'chatter {i}' for i in range(len(OFFSETS_S))]
@@ -220,13 +222,12 @@ def test_rate_ten_with_start_duration_and_clock(bag, ros_domain):
                          '/test/latched': (String, contract.LATCHED_QOS),
                          '/clock': (Clock, VOLATILE_QOS)})
     window = [(i, t) for i, t in enumerate(OFFSETS_S) if start <= t <= start + duration]
-    code = replay_in_process(node, [
+    replay_in_process(node, [
         str(bag), '--rate', str(rate), '--start', str(start), '--duration', str(duration),
         '--topics', '/test/chatter', '/test/latched', '--clock', '100',
         '--wait-for-subscribers', '--delay', '0.2'],
         lambda: len(inbox.got['/test/chatter']) == len(window) and inbox.got['/test/latched'])
     node.destroy_node()
-    assert code == 0
     assert [text(d) for d, _ in inbox.got['/test/chatter']] == \
         [f'chatter {i}' for i, _ in window]
     # the latched message recorded before --start is published at the start
@@ -239,7 +240,7 @@ def test_rate_ten_with_start_duration_and_clock(bag, ros_domain):
     assert ns(start) <= clock_ns[0] and clock_ns[-1] <= ns(start + duration)
 
 
-def test_odom_only_records_the_new_controller_answers(bag, ros_domain, tmp_path):
+def test_regress_records_the_new_controller_answers_and_compares(bag, ros_domain, tmp_path):
     node = rclpy.create_node('replay_test_controller')
     cmd_pub = node.create_publisher(AccelStamped, '/chaser/accel_cmd', VOLATILE_QOS)
 
@@ -250,8 +251,8 @@ def test_odom_only_records_the_new_controller_answers(bag, ros_domain, tmp_path)
     inbox = Inbox(node, {'/test/chatter': (String, VOLATILE_QOS),
                          '/debris/obstacles': (MarkerArray, contract.LATCHED_QOS)})
     out = tmp_path / 'regression'
-    code, output = run_replay(node, ros_domain, [
-        str(bag), '--odom-only', str(out), '--rate', '10', '--settle', '0.5'], lambda: True)
+    code, output = run_module(node, ros_domain, 'debris_analysis.regression', [
+        str(bag), str(out), '--rate', '10', '--settle', '0.5'], lambda: True)
     node.destroy_node()
     assert code == 0, output
     assert inbox.got['/test/chatter'] == []
@@ -268,7 +269,9 @@ def test_odom_only_records_the_new_controller_answers(bag, ros_domain, tmp_path)
         [float(i) for i in range(N_ODOM)]
     assert len(recorded['/debris/obstacles']) == 1
     assert set(recorded) == {'/chaser/accel_cmd', '/chaser/odom', '/debris/obstacles'}
-    # new minus old command: 0.01 * i, largest at i = 9
+    # the replay's report, then regress's comparison: new minus old command 0.01 * i,
+    # largest at i = 9
+    assert f'recorded to {out}: /chaser/accel_cmd: {N_ODOM}, /nmpc/status: 0' in output
     assert f'commands: {N_ODOM} new, {N_ODOM} recorded, {N_ODOM} at equal stamps' in output
     assert 'max 0.09,' in output
 
@@ -277,9 +280,23 @@ def test_bad_arguments_are_one_line_errors(bag, tmp_path, capsys):
     for args, message in (([str(bag), '--rate', '0'], '--rate must be'),
                           ([str(bag), '--start', '99'], 'after the end of the bag'),
                           ([str(bag), '--topics', '/nope'], 'not in the bag: /nope'),
-                          ([str(bag), '--remap', 'a:=b'], 'must be "/from/topic:=/to/topic"'),
+                          ([str(bag), '--remap', 'a:=/b'],
+                           "--remap 'a:=/b': FROM 'a': topic name must be absolute"),
+                          ([str(bag), '--remap', '/a=/b'], "--remap '/a=/b': must be FROM:=TO"),
                           ([str(tmp_path / 'missing')], 'no such bag directory')):
         assert replay_main(args) == 2
         err = capsys.readouterr().err
         assert err.startswith('replay: error:') and err.count('\n') == 1, err
         assert message in err
+
+
+def test_regress_passes_the_replay_errors_on(bag, tmp_path, capfd):
+    for args, code, message in (
+            ([str(tmp_path / 'missing'), str(tmp_path / 'out')], 2,
+             'replay: error: ' + str(tmp_path / 'missing') + ': no such bag directory'),
+            ([str(bag), str(tmp_path / 'out'), '--odom-only', str(tmp_path / 'x')], 2,
+             'regress: error: --odom-only is set by regress')):
+        assert regress_main(args) == code
+        err = capfd.readouterr().err
+        assert err.count('\n') == 1 and message in err, err
+    assert not (tmp_path / 'out').exists()

@@ -20,10 +20,11 @@ from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import Marker, MarkerArray
 import yaml
 
-from debris_bag.bag import (BagWriter, BagWriterConfig, DEFINITION_SEPARATOR,
-                            INFINITE_DURATION_NS, MessageDefinitionSource,
-                            QosProfileRecord, find_mcap_file, normalize_type_name,
-                            qos_profiles_yaml, read_metadata)
+from debris_bag.definitions import (DEFINITION_SEPARATOR, MessageDefinitionSource,
+                                    normalize_type_name)
+from debris_bag.metadata import find_mcap_file, read_metadata
+from debris_bag.qos_profiles import INFINITE_DURATION_NS, QosProfileRecord, qos_profiles_yaml
+from debris_bag.writer import BagWriter, BagWriterConfig
 
 T0_NS = 1_700_000_000_000_000_000   # ns, an arbitrary epoch time for log times
 N_ODOM = 40

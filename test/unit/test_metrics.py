@@ -13,7 +13,7 @@ from rclpy.serialization import serialize_message
 from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_analysis.analyze import main as analyze_main
-from debris_bag.bag import BagWriter
+from debris_bag.writer import BagWriter
 from debris_analysis.metrics import (compute_metrics, held_delta_v, metrics_from_recording,
                                      sample_clearance, smoothness, total_curvature)
 from debris_analysis.plots import (plot_clearance, plot_solve_time, plot_speed_accel,

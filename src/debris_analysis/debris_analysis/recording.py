@@ -20,7 +20,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
-from debris_bag.bag import find_mcap_file
+from debris_bag.metadata import find_mcap_file
 
 NS_PER_S = 1_000_000_000
 MISSION_STATUS_NAME = 'mission'

@@ -11,13 +11,13 @@ Start it with ``ros2 run debris_bag recorder --ros-args -p output_dir:=runs/x/ba
 * ``discovery_period_s`` (double, default 0.5, wall time): how often the graph is looked at.
 * ``exclude_topics`` (string[], default none): topics never recorded.
 * ``compression`` (``zstd`` | ``lz4`` | ``none``), ``chunk_size_bytes`` (int),
-  ``fsync_chunks`` (bool): how the MCAP file is written (see :mod:`debris_bag.bag`).
+  ``fsync_chunks`` (bool): how the MCAP file is written (see :mod:`debris_bag.writer`).
 
 Subscriptions are raw (the CDR bytes are stored as received). Each subscription's QoS is
-adapted to the publishers the way rosbag2 does it: reliable only if every publisher is,
-transient_local only if every publisher is (so latched messages published before the
-recorder started are captured); a subscription is re-created when the publishers change
-(duplicates from the overlap are dropped). The publishers' offered profiles go into the
+adapted to the publishers the way rosbag2 does it (:mod:`debris_bag.qos`): reliable only if
+every publisher is, transient_local only if every publisher is (so latched messages published
+before the recorder started are captured); a subscription is re-created when the publishers
+change (duplicates from the overlap are dropped). The publishers' offered profiles go into the
 channel metadata. Log time is the middleware's receive time (system clock), publish time
 the source timestamp. SIGINT and SIGTERM stop the node at a callback boundary, the messages
 the middleware already received are drained and the bag is finalized (summary,
@@ -28,26 +28,25 @@ from __future__ import annotations
 from collections import deque
 import datetime
 import functools
-import importlib
 import sys
 import time
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import QoSProfile
 
 from debris_core.ros import contract
 from debris_core.ros.runner import run_node
-from debris_bag.bag import (BagWriter, BagWriterConfig, COMPRESSIONS,
-                            DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES,
-                            QosProfileRecord, normalize_type_name)
+from debris_bag.definitions import message_class, normalize_type_name
+from debris_bag.qos import (adapted_qos_key, describe_qos_key, message_times,
+                            publisher_profiles, qos_record, RECORD_QOS)
+from debris_bag.qos_profiles import QosProfileRecord
+from debris_bag.writer import (BagWriter, BagWriterConfig, COMPRESSIONS,
+                               DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES)
 
 NODE_NAME = 'recorder'
-RECORD_QUEUE_DEPTH = 1000    # messages kept per subscription while the executor is busy
 DEDUPE_WINDOW = 256          # latest messages per topic remembered to drop re-deliveries
 DRAIN_TIMEOUT_S = 2.0        # s, wall: at most this long to take pending messages at stop
 DRAIN_POLL_S = 0.05          # s, wall: no message for this long = nothing pending
@@ -56,37 +55,6 @@ STRING_ARRAY = Parameter.Type.STRING_ARRAY  # declared without a default: none e
 # The mission graph's topic contract (README): recorded from the start.
 DEFAULT_TOPICS = [f'{topic}:{type_name}' for topic, type_name in contract.TOPIC_TYPES.items()]
 
-_UNSET = Duration(nanoseconds=0)  # RMW_DURATION_DEFAULT: deadline/lifespan/lease unspecified
-
-# Subscription profiles the recorder picks from (all policies spelled out).
-RECORD_QOS_RELIABLE_VOLATILE = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=RECORD_QUEUE_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-    deadline=_UNSET, lifespan=_UNSET, liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
-    liveliness_lease_duration=_UNSET, avoid_ros_namespace_conventions=False)
-RECORD_QOS_RELIABLE_TRANSIENT_LOCAL = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=RECORD_QUEUE_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    deadline=_UNSET, lifespan=_UNSET, liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
-    liveliness_lease_duration=_UNSET, avoid_ros_namespace_conventions=False)
-RECORD_QOS_BEST_EFFORT_VOLATILE = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=RECORD_QUEUE_DEPTH,
-    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
-    deadline=_UNSET, lifespan=_UNSET, liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
-    liveliness_lease_duration=_UNSET, avoid_ros_namespace_conventions=False)
-RECORD_QOS_BEST_EFFORT_TRANSIENT_LOCAL = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=RECORD_QUEUE_DEPTH,
-    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    deadline=_UNSET, lifespan=_UNSET, liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
-    liveliness_lease_duration=_UNSET, avoid_ros_namespace_conventions=False)
-RECORD_QOS = {  # (reliable, transient_local) -> subscription profile
-    (True, False): RECORD_QOS_RELIABLE_VOLATILE,
-    (True, True): RECORD_QOS_RELIABLE_TRANSIENT_LOCAL,
-    (False, False): RECORD_QOS_BEST_EFFORT_VOLATILE,
-    (False, True): RECORD_QOS_BEST_EFFORT_TRANSIENT_LOCAL,
-}
-DEFAULT_QOS_KEY = (True, False)  # no publisher known yet: reliable, volatile
-
 
 def parse_topic_spec(spec: str) -> tuple[str, str]:
     """Split ``'name:pkg/msg/Type'`` into ``(name, 'pkg/msg/Type')``; ValueError if bad."""
@@ -94,37 +62,6 @@ def parse_topic_spec(spec: str) -> tuple[str, str]:
     if not sep or not name.startswith('/') or len(name) < 2:
         raise ValueError(f'topics entry {spec!r} must be "/topic/name:pkg/msg/Type"')
     return name, normalize_type_name(type_name.strip())
-
-
-def qos_record(profile: QoSProfile) -> QosProfileRecord:
-    """Convert an rclpy (offered) QoS profile to the record written to the bag."""
-    return QosProfileRecord(
-        history=profile.history.name.lower(), depth=int(profile.depth),
-        reliability=profile.reliability.name.lower(),
-        durability=profile.durability.name.lower(),
-        deadline_ns=int(profile.deadline.nanoseconds),
-        lifespan_ns=int(profile.lifespan.nanoseconds),
-        liveliness=profile.liveliness.name.lower(),
-        liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
-        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
-
-
-def adapted_qos_key(profiles: list[QoSProfile]) -> tuple[bool, bool]:
-    """Return (reliable, transient_local) a subscription needs to match every publisher."""
-    if not profiles:
-        return DEFAULT_QOS_KEY
-    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
-    latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
-    return reliable, latched
-
-
-def message_class(type_name: str):
-    """Import the Python class of ``pkg/msg/Type``; ValueError if it is not installed."""
-    package, namespace, name = normalize_type_name(type_name).split('/')
-    try:
-        return getattr(importlib.import_module(f'{package}.{namespace}'), name)
-    except (ImportError, AttributeError):
-        raise ValueError(f'message type {type_name} is not installed') from None
 
 
 def _hidden(topic: str) -> bool:
@@ -154,7 +91,7 @@ class _Subscribed:
 
 
 class RecorderNode(Node):
-    """Records raw messages of the graph's topics into a :class:`~debris_bag.bag.BagWriter`."""
+    """Records raw messages of the graph's topics into a :class:`~debris_bag.writer.BagWriter`."""
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
@@ -245,11 +182,10 @@ class RecorderNode(Node):
         self._adapt(topic)
 
     def _publisher_profiles(self, topic: str, state: _Subscribed) -> list[QoSProfile]:
-        infos = [i for i in self.get_publishers_info_by_topic(topic)
-                 if normalize_type_name(i.topic_type) == state.type_name]
-        if infos:
-            state.offered = [qos_record(i.qos_profile) for i in infos]
-        return [i.qos_profile for i in infos]
+        profiles = publisher_profiles(self, topic, state.type_name)
+        if profiles:
+            state.offered = [qos_record(p) for p in profiles]
+        return profiles
 
     def _adapt(self, topic: str) -> None:
         state = self._topics[topic]
@@ -264,10 +200,7 @@ class RecorderNode(Node):
         state.qos_key = key
         if old is not None:
             self.destroy_subscription(old)
-        self.get_logger().info(
-            f'subscribed {topic} [{state.type_name}] '
-            f'{"reliable" if key[0] else "best_effort"}, '
-            f'{"transient_local" if key[1] else "volatile"}')
+        self.get_logger().info(f'subscribed {topic} [{state.type_name}] {describe_qos_key(key)}')
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -284,9 +217,7 @@ class RecorderNode(Node):
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         """Store one serialized message (the only work done in a subscription callback)."""
-        log_ns = int(info.get('received_timestamp') or time.time_ns())
-        publish_ns = int(info.get('source_timestamp') or log_ns)
-        sequence = int(info.get('publication_sequence_number') or 0)
+        log_ns, publish_ns, sequence = message_times(info)
         state = self._topics[topic]
         # A re-created transient_local subscription gets the publishers' history again.
         if state.is_duplicate((publish_ns, sequence, len(data), hash(data))):

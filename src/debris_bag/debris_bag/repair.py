@@ -3,11 +3,11 @@
 A recorder killed with SIGKILL (or a power cut) leaves ``<name>_0.mcap`` without its summary
 section and the bag folder without ``metadata.yaml``: ``ros2 bag info`` and indexed readers
 refuse it. Every chunk the recorder wrote before it died is complete on disk (the recorder
-closes chunks at a bounded size and fsyncs them, see :mod:`debris_bag.bag`). This
+closes chunks at a bounded size and fsyncs them, see :mod:`debris_bag.writer`). This
 command reads the data section record by record with the ``mcap`` library's record parsers,
 keeps every complete record whose bytes are all present (a chunk must also decompress and
 match its CRC) and stops cleanly at the first incomplete or damaged one. It then writes a
-new, complete bag with :class:`~debris_bag.bag.BagWriter`, the schemas (the recorded
+new, complete bag with :class:`~debris_bag.writer.BagWriter`, the schemas (the recorded
 definition texts), channels (topic, type, type hash, offered QoS) and metadata records of the
 original, every recovered message with its log time, publish time and sequence, plus the
 summary, statistics, chunk indexes and ``metadata.yaml``. The original file is kept as
@@ -36,10 +36,12 @@ from mcap.records import (Attachment, Channel, Chunk, DataEnd, Footer, Header, M
 from mcap.stream_reader import breakup_chunk
 import zstandard
 
-from debris_bag.bag import (BagWriter, BagWriterConfig, CHANNEL_QOS_KEY,
-                            CHANNEL_TYPE_HASH_KEY, MCAP_METADATA_NAME, MESSAGE_ENCODING,
-                            METADATA_FILE, MessageDefinitionSource, SCHEMA_ENCODING,
-                            find_mcap_file, normalize_type_name, parse_qos_profiles)
+from debris_bag.definitions import MessageDefinitionSource, normalize_type_name
+from debris_bag.metadata import (CHANNEL_QOS_KEY, CHANNEL_TYPE_HASH_KEY, find_mcap_file,
+                                 METADATA_FILE)
+from debris_bag.qos_profiles import parse_qos_profiles
+from debris_bag.writer import (BagWriter, BagWriterConfig, MCAP_METADATA_NAME, MESSAGE_ENCODING,
+                               SCHEMA_ENCODING)
 
 PROG = 'repair'
 EXIT_OK = 0
@@ -233,13 +235,7 @@ def _locate(bag: Path) -> tuple[Path, Path]:
         return bag.parent, bag
     if not bag.is_dir():
         raise ValueError(f'{bag}: no such bag folder')
-    try:
-        return bag, find_mcap_file(bag)
-    except ValueError:
-        found = sorted(bag.glob('*.mcap'))  # metadata.yaml missing or unreadable
-        if len(found) != 1:
-            raise ValueError(f'{bag}: expected one .mcap file, found {len(found)}') from None
-        return bag, found[0]
+    return bag, find_mcap_file(bag, trust_metadata=False)  # metadata.yaml may be damaged
 
 
 def _has_summary(path: Path) -> bool:

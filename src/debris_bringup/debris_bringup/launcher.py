@@ -46,11 +46,11 @@ import time
 from ament_index_python.packages import get_package_prefix, PackageNotFoundError
 import rclpy
 from rclpy.node import Node
-from rclpy.validate_full_topic_name import validate_full_topic_name
 import yaml
 
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
+from debris_core.ros.remap import parse_remap_rule
 from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
 from debris_core.world import load_world, WorldError
@@ -140,16 +140,10 @@ def parse_remaps(rules: list[str]) -> dict[str, str]:
     """Parse ``--remap FROM:=TO`` rules (absolute topic names; FROM a contract topic)."""
     remaps: dict[str, str] = {}
     for rule in rules:
-        source, sep, target = rule.partition(':=')
-        if not sep:
-            raise UserError(f'--remap {rule!r}: must be FROM:=TO (e.g. '
-                            f'{contract.ODOM_TOPIC}:=/fc/nav/odom)')
-        for what, name in (('FROM', source), ('TO', target)):
-            try:
-                validate_full_topic_name(name)
-            except Exception as exc:  # rclpy's InvalidTopicNameException (multi-line)
-                reason = str(exc).splitlines()[0].replace('Invalid topic name: ', '').rstrip(':')
-                raise UserError(f'--remap {rule!r}: {what} {name!r}: {reason}') from None
+        try:
+            source, target = parse_remap_rule(rule)
+        except ValueError as exc:
+            raise UserError(f'--remap {exc}') from None
         if source not in REMAPPABLE:
             raise UserError(f'--remap {rule!r}: {source} is not a topic of the graph '
                             f'(remappable: {", ".join(sorted(REMAPPABLE))})')
