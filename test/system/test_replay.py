@@ -11,6 +11,7 @@ any timing (a burst), would fall outside it.
 """
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import threading
@@ -133,8 +134,12 @@ class Inbox:
         return on_message
 
 
-def run_module(node, domain: int, module: str, args: list[str], until) -> tuple[int, str]:
-    """Run ``python -m module args`` while spinning ``node``; return (exit code, output)."""
+def run_module(node, domain: int, module: str, args: list[str], until,
+               stop_when=None) -> tuple[int, str]:
+    """Run ``python -m module args`` while spinning ``node``; return (exit code, output).
+
+    ``stop_when``: once it returns True, the process gets one SIGTERM.
+    """
     proc = subprocess.Popen(
         [sys.executable, '-m', module, *args],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
@@ -144,6 +149,9 @@ def run_module(node, domain: int, module: str, args: list[str], until) -> tuple[
     try:
         while True:
             rclpy.spin_once(node, timeout_sec=POLL_S)
+            if stop_when is not None and stop_when():
+                proc.send_signal(signal.SIGTERM)
+                stop_when = None
             finished = until()
             if proc.poll() is not None:
                 exited_at = exited_at if exited_at is not None else time.monotonic()
@@ -274,6 +282,23 @@ def test_regress_records_the_new_controller_answers_and_compares(bag, ros_domain
     assert f'recorded to {out}: /chaser/accel_cmd: {N_ODOM}, /nmpc/status: 0' in output
     assert f'commands: {N_ODOM} new, {N_ODOM} recorded, {N_ODOM} at equal stamps' in output
     assert 'max 0.09,' in output
+
+
+def test_sigterm_stops_the_replay_cleanly_and_finalizes_the_odom_only_bag(bag, ros_domain,
+                                                                          tmp_path):
+    node = rclpy.create_node('replay_test_sigterm')
+    inbox = Inbox(node, {'/chaser/odom': (Odometry, VOLATILE_QOS)})
+    out = tmp_path / 'stopped'
+    code, output = run_module(
+        node, ros_domain, 'debris_bag.replay_node',
+        [str(bag), '--odom-only', str(out), '--rate', '0.05', '--settle', '0'],
+        lambda: True, stop_when=lambda: len(inbox.got['/chaser/odom']) > 0)
+    node.destroy_node()
+    assert code == 0, output
+    assert f'recorded to {out}:' in output and 'Traceback' not in output, output
+    with Reader(out) as reader:   # finalized: summary and metadata.yaml
+        odom = [conn for conn in reader.connections if conn.topic == '/chaser/odom']
+        assert odom and 1 <= sum(conn.msgcount for conn in odom) < N_ODOM
 
 
 def test_bad_arguments_are_one_line_errors(bag, tmp_path, capsys):

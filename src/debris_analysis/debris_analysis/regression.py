@@ -1,6 +1,7 @@
-"""``regress OLD_BAG OUT_BAG [replay options]``: open-loop regression of a controller change.
+"""Regress: open-loop regression of a controller change against an old flight.
 
-Runs ``replay OLD_BAG --odom-only OUT_BAG [replay options]`` (:mod:`debris_bag.replay_node`,
+``regress OLD_BAG OUT_BAG [replay options]`` runs
+``replay OLD_BAG --odom-only OUT_BAG [replay options]`` (:mod:`debris_bag.replay_node`,
 as a separate process: this package imports no rclpy), which replays the old flight's
 odometry and its latched world and plan into the live NMPC node and records the node's
 answers into the new bag ``OUT_BAG``; then compares the new commands with the recorded ones

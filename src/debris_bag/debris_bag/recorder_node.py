@@ -37,6 +37,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
+from debris_core.config import ConfigError
 from debris_core.ros import contract
 from debris_core.ros.runner import run_node
 from debris_bag.definitions import message_class, normalize_type_name
@@ -103,14 +104,20 @@ class RecorderNode(Node):
         self.compression = self.declare_parameter('compression', 'zstd').value
         self.chunk_size = self.declare_parameter('chunk_size_bytes', DEFAULT_CHUNK_BYTES).value
         self.fsync_chunks = self.declare_parameter('fsync_chunks', True).value
-        always = self._validate()
         if not self.output_dir:
             stamp = datetime.datetime.now().strftime('%Y_%m_%d-%H_%M_%S')
             self.output_dir = f'rosbag2_{stamp}'
-        config = BagWriterConfig(compression=self.compression,
-                                 chunk_size_bytes=self.chunk_size,
-                                 fsync_chunks=self.fsync_chunks)
-        self.bag = BagWriter(self.output_dir, config)
+        try:   # a bad parameter, or an output_dir that is not empty: one line, exit 2
+            always = self._validate()
+            config = BagWriterConfig(compression=self.compression,
+                                     chunk_size_bytes=self.chunk_size,
+                                     fsync_chunks=self.fsync_chunks)
+            self.bag = BagWriter(self.output_dir, config)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        except OSError as exc:
+            raise ConfigError(f'parameter output_dir: cannot create {self.output_dir}: '
+                              f'{exc.strerror}') from None
         self._topics: dict[str, _Subscribed] = {}
         self._skipped: set[str] = set()
         for topic, type_name in always:

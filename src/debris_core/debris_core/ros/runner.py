@@ -63,20 +63,22 @@ class SignalStop:
     def _wait(self) -> None:
         while True:
             signal.sigwait(self.SIGNALS)
-            self._request()
+            if not self._request():
+                _thread.interrupt_main()  # runs _on_signal in the main thread, which raises
 
     def _on_signal(self, signum: int, frame: object) -> None:
-        self._request()
+        if not self._request():
+            raise KeyboardInterrupt  # not interrupt_main: it would call this handler again
 
-    def _request(self) -> None:
-        """First signal: wake the executor to stop; a later one (or none attached): interrupt."""
+    def _request(self) -> bool:
+        """Wake the executor on the first signal (True); False: interrupt the main thread."""
         with self._lock:
             again, self.requested = self.requested, True
             trigger = self._trigger
         if again or trigger is None:
-            _thread.interrupt_main()
-        else:
-            trigger()
+            return False
+        trigger()
+        return True
 
 
 def _raise_interrupt() -> None:
