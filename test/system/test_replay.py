@@ -284,18 +284,21 @@ def test_regress_records_the_new_controller_answers_and_compares(bag, ros_domain
     assert 'max 0.09,' in output
 
 
-def test_sigterm_stops_the_replay_cleanly_and_finalizes_the_odom_only_bag(bag, ros_domain,
-                                                                          tmp_path):
+@pytest.mark.parametrize('module', ['debris_bag.replay_node', 'debris_analysis.regression'])
+def test_sigterm_stops_the_replay_cleanly_and_finalizes_the_odom_only_bag(module, bag,
+                                                                          ros_domain, tmp_path):
     node = rclpy.create_node('replay_test_sigterm')
     inbox = Inbox(node, {'/chaser/odom': (Odometry, VOLATILE_QOS)})
     out = tmp_path / 'stopped'
+    args = ([str(bag), '--odom-only', str(out)] if module == 'debris_bag.replay_node'
+            else [str(bag), str(out)])   # regress passes the SIGTERM on to its replay
     code, output = run_module(
-        node, ros_domain, 'debris_bag.replay_node',
-        [str(bag), '--odom-only', str(out), '--rate', '0.05', '--settle', '0'],
+        node, ros_domain, module, args + ['--rate', '0.05', '--settle', '0'],
         lambda: True, stop_when=lambda: len(inbox.got['/chaser/odom']) > 0)
     node.destroy_node()
     assert code == 0, output
     assert f'recorded to {out}:' in output and 'Traceback' not in output, output
+    assert 'commands:' not in output   # a stopped regression compares nothing
     with Reader(out) as reader:   # finalized: summary and metadata.yaml
         odom = [conn for conn in reader.connections if conn.topic == '/chaser/odom']
         assert odom and 1 <= sum(conn.msgcount for conn in odom) < N_ODOM

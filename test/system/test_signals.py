@@ -1,6 +1,10 @@
-"""SignalStop (debris_core.ros.runner) in a process of its own: the first SIGINT/SIGTERM runs
-the attached stop, a second one (or one before anything is attached) interrupts the main
-thread with KeyboardInterrupt: never a traceback."""
+"""SignalStop (debris_core.ros.runner) in a process of its own, signals to itself.
+
+The first SIGINT/SIGTERM runs the attached stop; a second one, or one before anything is
+attached, interrupts the main thread with KeyboardInterrupt: never a traceback. The process
+imports NumPy (through debris_core), so its BLAS threads, started before the signals are
+blocked, may take a signal: the Python-level handler path is exercised too.
+"""
 import subprocess
 import sys
 import textwrap
@@ -19,7 +23,8 @@ SCRIPT = textwrap.dedent('''
     if sys.argv[2] == 'attached':
         assert stop.attach(stopped.set)
         os.kill(os.getpid(), sig)
-        stopped.wait()
+        while not stopped.wait(0.01):  # the main thread runs bytecode, as a spin loop does:
+            pass                       # a signal a BLAS thread took runs the handler then
         print('stopped', flush=True)
     try:
         os.kill(os.getpid(), sig)

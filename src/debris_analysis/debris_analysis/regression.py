@@ -11,7 +11,8 @@ at equal odometry stamps and prints one line::
 
 Exit status: the replay's when it fails (1: the controller published nothing, 2: a bad
 argument or bag), else 0 (also when the commands cannot be compared: the reason is printed).
-SIGINT and SIGTERM stop the replay (it finalizes the new bag); nothing is compared then.
+SIGINT and SIGTERM are passed on to the replay (it finalizes the new bag); nothing is compared
+then.
 """
 from __future__ import annotations
 
@@ -32,6 +33,8 @@ EXIT_OK = 0
 EXIT_ERROR = 2
 REPLAY_MODULE = 'debris_bag.replay_node'   # run as `python -m`, with this interpreter
 ODOM_ONLY_OPTION = '--odom-only'
+POLL_S = 0.1                               # s, wall: how often the replay is looked at
+FORWARDED_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def command_differences(old_bag: str | os.PathLike, new_bag: str | os.PathLike) -> dict:
@@ -64,30 +67,32 @@ def replay_command(old_bag: str, out_bag: str, replay_args: list[str]) -> list[s
 
 
 def run_replay(command: list[str]) -> tuple[int, bool]:
-    """Run the replay in the foreground; return its exit status and whether it was stopped.
+    """Run the replay; return its exit status and whether it was stopped by a signal.
 
-    A SIGINT from the terminal reaches the replay too (same process group); a SIGTERM sent to
-    this process is passed on. Either way the replay finalizes its bag and is waited for.
+    The replay runs in a session of its own; a SIGINT (the terminal's Ctrl-C) or SIGTERM sent
+    to this process is passed on to it once, it finalizes its bag and is waited for.
     """
-    proc = subprocess.Popen(command, stdin=subprocess.DEVNULL)
+    proc = subprocess.Popen(command, stdin=subprocess.DEVNULL, start_new_session=True)
     stopped = False
 
-    def on_sigterm(signum: int, frame: object) -> None:
+    def forward(signum: int, frame: object) -> None:
         nonlocal stopped
-        stopped = True
-        proc.send_signal(signal.SIGTERM)
+        if not stopped:
+            stopped = True
+            proc.send_signal(signum)
 
     in_main = threading.current_thread() is threading.main_thread()  # handlers: main only
-    previous = signal.signal(signal.SIGTERM, on_sigterm) if in_main else None
+    previous = ({sig: signal.signal(sig, forward) for sig in FORWARDED_SIGNALS}
+                if in_main else {})
     try:
         while True:
-            try:
-                return proc.wait(), stopped
-            except KeyboardInterrupt:
-                stopped = True   # the replay got the SIGINT as well: wait for its clean stop
+            try:   # with a timeout: the handlers run even if a BLAS thread took the signal
+                return proc.wait(timeout=POLL_S), stopped
+            except subprocess.TimeoutExpired:
+                continue
     finally:
-        if in_main:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def sets_odom_only(replay_args: list[str]) -> bool:
