@@ -161,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--tour-sets', type=int, default=30,
                         help='random sets per size in the tour-length study (0: skip)')
     parser.add_argument('--params', default=str(REPO / 'config' / 'mission.yaml'))
+    parser.add_argument('--baseline-params', default=str(REPO / 'config' / 'paper.yaml'),
+                        help='parameters of the paper-configuration methods (astar, '
+                             'apf_mpc_paper)')
     parser.add_argument('--out', default=str(RESULT_PATH))
     parser.add_argument('--details', default=str(DETAILS_PATH),
                         help="per-world records (compact JSON); '' to skip")
@@ -171,8 +174,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed < 0:
         parser.error('--seed must be >= 0')
     params = load_mission_params(args.params)
+    baseline = load_mission_params(args.baseline_params)
     gen = GeneratorConfig(n_targets=args.targets, n_obstacles=args.obstacles)
-    tasks = [CampaignTask(args.seed, i, gen, params, fly_orderings=not args.no_orderings)
+    tasks = [CampaignTask(args.seed, i, gen, params, baseline=baseline,
+                          fly_orderings=not args.no_orderings)
              for i in range(args.worlds)]
     wall0, cpu0, ticks0 = time.perf_counter(), time.process_time(), cpu_ticks()
     records = run_campaign(tasks, args.executor, args.workers, args.dask_address,

@@ -17,7 +17,7 @@ from debris_core.world import parse_world
 from debris_eval.bounds import delta_v_lower_bound, mission_lower_bound
 from debris_eval.campaign import aggregate, CampaignTask, campaign_world
 from debris_eval.grid_astar import GridAstar, GridConfig
-from debris_eval.methods import method_metrics
+from debris_eval.methods import method_metrics, METHODS
 from debris_eval.paper_apf import paper_apf_measure, paper_apf_plan
 from debris_eval.headless import load_mission_params, PdTracker
 
@@ -97,7 +97,7 @@ def test_grid_config_is_validated():
 
 # ---------------------------------------------------------------- the methods
 
-@pytest.mark.parametrize('method', ['apf_mpc', 'astar', 'apf'])
+@pytest.mark.parametrize('method', METHODS)
 def test_each_method_flies_the_small_world(method, params):
     metrics, flight = method_metrics(method, SMALL_WORLD, params)
     bound = metrics['delta_v_lower_bound']
@@ -110,7 +110,7 @@ def test_each_method_flies_the_small_world(method, params):
     assert flown_dv == pytest.approx(metrics['delta_v_mps'], rel=1e-9)
     assert bound['delta_v_lower_bound_mps'] <= metrics['delta_v_mps'] + 1e-9
     assert metrics['headless']['compute_time_mission_s'] > 0.0
-    if method in ('apf_mpc', 'astar'):
+    if method != 'apf':
         assert metrics['success'], metrics['headless']['reason']
     if method == 'apf':
         assert set(metrics['paper_measure']['paper']) == set(metrics['paper'])
@@ -162,8 +162,23 @@ def test_campaign_worlds_on_a_dask_local_cluster_match_direct_evaluation(params)
     assert [r['index'] for r in via_dask] == [0, 1, 2]
     assert _without_timing(via_dask) == _without_timing(direct)
     summary = aggregate(via_dask)
-    assert set(summary['methods']) == {'apf', 'astar', 'apf_mpc'}
+    assert set(summary['methods']) == set(METHODS)
     for method, v in summary['methods'].items():  # the aggregate counts the records
         assert v['success_rate'] == sum(r['methods'][method]['success'] for r in direct) / 3
     assert summary['orderings']['tsp']['tour_length_over_tsp']['mean'] == pytest.approx(1.0)
     assert summary['orderings']['polygon']['tour_length_over_tsp']['min'] >= 1.0 - 1e-6
+
+
+def test_orderings_not_flown_are_reported_as_not_flown_not_as_failures(params):
+    tasks = [CampaignTask(3, i, TINY, params, fly_orderings=False) for i in range(4)]
+    records = [campaign_world(t) for t in tasks]
+    summary = aggregate(records)
+    for name, v in summary['orderings'].items():
+        if not isinstance(v, dict):
+            continue
+        flown = [r['orderings'][name] for r in records if 'flight' in r['orderings'][name]]
+        assert v['flown'] == len(flown) and v['flown'] + v['not_flown'] == len(records)
+        if flown:  # the rate counts the flown missions only
+            assert v['success_rate'] == sum(e['flight']['success'] for e in flown) / len(flown)
+        else:
+            assert v['success_rate'] is None

@@ -21,7 +21,7 @@ import numpy as np
 from debris_core.generator import GeneratorConfig, generate_world
 from debris_eval.grid_astar import GridAstar, GridConfig
 from debris_eval.headless import MissionParams, STATE_FAILED, STATE_TIMEOUT
-from debris_eval.methods import method_metrics, METHODS
+from debris_eval.methods import BASELINE_METHODS, method_metrics, METHODS, paper_configuration
 from debris_eval.paper_apf import paper_apf_plan
 from debris_queue.ordering import (mission_sequence, obstacle_cost_matrix, ORDERING_METHODS,
                                    polygon_order, tour_cost, tour_length, tsp_order)
@@ -31,8 +31,10 @@ REASON_CHARS = 160  # failure reasons are cut to this length in campaign records
 SUCCESS_TARGET = 0.99  # issue 5: apf_mpc succeeds in >= 99 % of the worlds A* can solve
 TOUR_STUDY_SIZES = (10, 20, 50)  # points per random set of the tour-length study
 TOUR_STUDY_BUDGET_S = 0.25  # s, fast-tsp local-search budget per set above 20 points
-METHOD_LABELS = {'apf': 'paper APF + PD', 'astar': 'grid A* + NMPC',
-                 'apf_mpc': 'APF-MPC (graph)'}
+METHOD_LABELS = {'apf': 'paper APF + PD', 'astar': 'grid A* + NMPC (paper configuration)',
+                 'apf_mpc_paper': 'APF-MPC (paper configuration)',
+                 'astar_fuel': 'grid A* + fuel-optimal NMPC',
+                 'apf_mpc': 'APF-MPC (graph: fuel-optimal NMPC)'}
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,9 @@ class CampaignTask:
     """How the world is drawn."""
     params: MissionParams
     """Mission parameters (config/mission.yaml)."""
+    baseline: MissionParams | None = None
+    """Parameters of the paper-configuration methods (config/paper.yaml; None:
+    ``paper_configuration(params)``)."""
     grid: GridConfig = field(default_factory=GridConfig)
     """A* grid tuning."""
     fly_orderings: bool = True
@@ -59,10 +64,10 @@ def campaign_world(task: CampaignTask) -> dict:
     Planner rates use the legs of the polygon tour from waypoint to waypoint: the paper's
     ``plan_paper``, ``plan_leg``'s goal-scaled descent alone (``reached`` without the escape)
     and ``plan_leg`` complete, and grid A* (``astar_feasible``: every leg found). Flights:
-    ``apf_mpc``, ``astar`` (NMPC) and ``apf`` (paper APF + PD) in the polygon order, and
-    ``apf_mpc`` in the ``tsp`` and ``tsp_obstacle`` orders (an order equal to an already
-    flown one reuses that flight: the loop is deterministic). The NMPC solver is built once
-    per world: the first flight (``apf_mpc`` in the polygon order) uses it fresh, so it is
+    every method of :data:`METHODS` in the polygon order, and ``apf_mpc`` in the ``tsp`` and
+    ``tsp_obstacle`` orders (an order equal to an already flown one reuses that flight: the
+    loop is deterministic). One NMPC solver is built per world and controller configuration:
+    the first flight of each (``apf_mpc``, ``apf_mpc_paper``) uses it fresh, so it is
     bit-identical to a graph run; the later flights reuse it after ``reset()`` (round-off
     differences only, see :func:`debris_eval.methods.fly_apf_mpc`). A world's record depends
     on nothing but the task, whichever process or machine evaluates it.
@@ -101,13 +106,17 @@ def campaign_world(task: CampaignTask) -> dict:
     orders['tsp_obstacle'] = mission_sequence(world.dock, world.targets, 'tsp_obstacle',
                                               cost=cost)
 
+    baseline = task.baseline if task.baseline is not None else paper_configuration(params)
     solver = NmpcSolver(params.controller.nmpc, world.dim)
+    baseline_solver = NmpcSolver(baseline.controller.nmpc, world.dim)
     methods = {}
     flights: dict[tuple[int, ...], dict] = {}
     base = orders[params.queue.ordering] if params.queue.ordering in orders else poly
-    for method in ('apf_mpc', 'astar', 'apf'):  # apf_mpc first: the fresh solver
-        metrics, _ = method_metrics(method, world, params, base, grid,
-                                    paper if base == poly else None, solver)
+    # each solver's first flight is its fresh one (apf_mpc, apf_mpc_paper)
+    for method in ('apf_mpc', 'astar_fuel', 'apf_mpc_paper', 'astar', 'apf'):
+        metrics, _ = method_metrics(
+            method, world, params, base, grid, paper if base == poly else None,
+            baseline_solver if method in BASELINE_METHODS else solver, baseline=baseline)
         methods[method] = _summary(metrics)
         if method == 'apf_mpc':
             flights[tuple(base)] = methods[method]
@@ -220,7 +229,10 @@ def aggregate(records: list[dict]) -> dict:
         }
     both = [r for r in records if r['methods']['apf_mpc']['success']
             and r['methods']['astar']['success']]
-    paired = {'worlds': len(both)}
+    paired = {'worlds': len(both),
+              'apf_mpc_lower_delta_v_rate': (sum(
+                  r['methods']['apf_mpc']['delta_v_mps'] < r['methods']['astar']['delta_v_mps']
+                  for r in both) / len(both)) if both else None}
     for m in ('apf_mpc', 'astar'):
         paired[m] = {'delta_v_mps': stats(r['methods'][m]['delta_v_mps'] for r in both),
                      'mission_time_s': stats(r['methods'][m]['mission_time_s'] for r in both)}
@@ -260,8 +272,13 @@ def aggregate(records: list[dict]) -> dict:
             'differs_from_polygon_rate': sum(
                 e['order'] != r['orderings']['polygon']['order']
                 for e, r in zip(entries, records)) / n if n else None,
-            'success_rate': sum(bool(e.get('flight', {}).get('success')) for e in entries) / n
-            if n else None,
+            # a world whose order equals one already flown was flown; --no-orderings leaves
+            # the differing ones unflown: they are counted as not flown, not as failures
+            'flown': sum('flight' in e for e in entries),
+            'not_flown': sum('flight' not in e for e in entries),
+            'success_rate': (sum(bool(e['flight']['success']) for e in entries
+                                 if 'flight' in e) / sum('flight' in e for e in entries))
+            if any('flight' in e for e in entries) else None,
             'delta_v_mps_all_orderings_succeeded': stats(
                 r['orderings'][o]['flight']['delta_v_mps'] for r in flown),
             'mission_time_s_all_orderings_succeeded': stats(
@@ -299,6 +316,10 @@ def _f(value, digits: int = 3) -> str:
     return str(value)
 
 
+def _pct(value) -> str:
+    return '-' if value is None else f'{100 * value:.1f} %'
+
+
 def _steal_note(steal: float | None) -> str:
     return '' if steal is None else f' ({100 * steal:.0f} % of the CPU time stolen by the host)'
 
@@ -322,7 +343,9 @@ def format_tables(result: dict) -> str:
             f'{_f(v["delta_v_mps"]["p95"])} | {_f(v["delta_v_over_lower_bound"]["median"], 2)} | '
             f'{_f(v["mission_time_s"]["median"], 1)} / {_f(v["mission_time_s"]["p95"], 1)} | '
             f'{_f(v["compute_time_s"]["median"], 2)} / {_f(v["compute_time_s"]["p95"], 2)} |')
-    c = result['criterion']
+    c, pair = result['criterion'], result['paired_apf_mpc_astar']
+    lines += ['', f'Paired worlds (both succeeded): {pair["worlds"]}; APF-MPC uses less '
+              f'delta-v than A* + NMPC in {_pct(pair["apf_mpc_lower_delta_v_rate"])} of them.']
     lines += ['', f'APF-MPC success where grid A* finds every leg: '
               f'{c["apf_mpc_successes_there"]}/{c["astar_feasible_worlds"]} = '
               f'{100 * (c["apf_mpc_success_rate_there"] or 0):.1f} % '
@@ -336,15 +359,17 @@ def format_tables(result: dict) -> str:
     lines += ['', f'Orderings (apf_mpc flown; delta-v over the '
               f'{o["worlds_all_orderings_succeeded"]} worlds where all three succeeded):', '',
               '| ordering | tour length median (m) | / tsp (mean) | planned length median (m) | '
-              'differs from polygon | success | delta-v median (m/s) |',
-              '|---|---|---|---|---|---|---|']
+              'differs from polygon | success of the flown | not flown | '
+              'delta-v median (m/s) |',
+              '|---|---|---|---|---|---|---|---|']
     for name in ORDERING_METHODS:
         v = o[name]
         lines.append(
             f'| {name} | {_f(v["tour_length_m"]["median"], 2)} | '
             f'{_f(v["tour_length_over_tsp"]["mean"])} | '
             f'{_f(v["planned_tour_length_m"]["median"], 2)} | '
-            f'{100 * v["differs_from_polygon_rate"]:.1f} % | {100 * v["success_rate"]:.1f} % | '
+            f'{100 * v["differs_from_polygon_rate"]:.1f} % | '
+            f'{_pct(v["success_rate"])} | {v["not_flown"]} | '
             f'{_f(v["delta_v_mps_all_orderings_succeeded"]["median"])} |')
     study = result.get('tour_length_study') or {}
     if study:

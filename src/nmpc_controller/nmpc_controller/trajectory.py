@@ -128,31 +128,74 @@ def fuel_optimal_trajectory(x0: np.ndarray, goal: np.ndarray, seed: np.ndarray,
     thruster bound per axis (the reference uses ``cfg.accel_fraction`` of it). Raises
     :class:`TrajectoryError` if no trajectory is found.
     """
-    dim = model.dim
-    x0 = np.asarray(x0, dtype=float)
-    goal = np.asarray(goal, dtype=float)
+    phase = Phase(steps=phase_steps(duration_s, dt), dt=float(dt),
+                  goal=np.asarray(goal, dtype=float))
+    (traj,) = solve_phases(x0, [phase], [seed], centers, radii, model,
+                           cfg.accel_fraction * a_max, cfg.keepout_margin_m,
+                           cfg.obstacle_range_m, cfg.scp_iterations)
+    return traj
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One leg of a multi-phase minimum-fuel problem."""
+
+    steps: int
+    """N, control periods of the leg."""
+    dt: float
+    """s, their length."""
+    goal: np.ndarray
+    """m, the leg's target (dim,)."""
+    capture_radius_m: float | None = None
+    """None: the leg ends at rest on the goal; else anywhere within this radius ..."""
+    capture_speed_mps: float | None = None
+    """... at a speed at most this (the next leg starts there)."""
+
+
+def phase_steps(duration_s: float, dt: float) -> int:
+    """Control periods of ``dt`` covering ``duration_s`` (``TrajectoryError`` if too many)."""
     n = max(1, int(math.ceil(duration_s / dt - 1e-9)))
     if n > MAX_STEPS:
         raise TrajectoryError(f'leg of {duration_s:.1f} s needs {n} steps of {dt} s '
                               f'(more than {MAX_STEPS})')
-    a_d, b_d = model.discretize(dt)
-    bound = cfg.accel_fraction * a_max
-    guess = _seed_positions(x0[:dim], np.asarray(seed, dtype=float), goal, n)
-    seed_clearance = _clearance(guess, centers, radii)
-    margin = min(cfg.keepout_margin_m, max(seed_clearance, 0.0))
-    best: Trajectory | None = None
-    for it in range(1, cfg.scp_iterations + 1):
-        x, u = _solve(x0, goal, guess, centers, radii, a_d, b_d, dt, n, bound, margin,
-                      cfg.obstacle_range_m)
-        fuel = float(np.sum(np.linalg.norm(u, axis=1)) * dt)
-        traj = Trajectory(dt=float(dt), x=x, u=u, fuel_mps=fuel, iterations=it,
-                          clearance_m=_clearance(x[:, :dim], centers, radii))
-        improved = best is None or fuel < best.fuel_mps * (1.0 - CONVERGED_RELATIVE)
-        if best is None or fuel < best.fuel_mps:
-            best = traj
+    return n
+
+
+def solve_phases(x0: np.ndarray, phases: list[Phase], seeds: list[np.ndarray],
+                 centers: np.ndarray, radii: np.ndarray, model: LinearModel, bound: float,
+                 margin_m: float, obstacle_range_m: float,
+                 iterations: int) -> list[Trajectory]:
+    """Minimum fuel through consecutive legs from ``x0``, one seed path per leg (SCP).
+
+    ``bound`` is the per-axis command bound used (m/s^2); ``margin_m`` the keep-out margin
+    (capped by the seeds' own clearance, so the first convex problem is feasible). Returns
+    one :class:`Trajectory` per leg: the best iterate (the fuel never increases).
+    """
+    dim = model.dim
+    x0 = np.asarray(x0, dtype=float)
+    guesses, start = [], x0[:dim]
+    for phase, seed in zip(phases, seeds):
+        guesses.append(_seed_positions(start, np.asarray(seed, dtype=float), phase.goal,
+                                       phase.steps))
+        start = phase.goal
+    margin = min(margin_m, max(min(_clearance(g, centers, radii) for g in guesses), 0.0))
+    models = [model.discretize(ph.dt) for ph in phases]
+    best: list[Trajectory] | None = None
+    best_fuel = math.inf
+    for it in range(1, iterations + 1):
+        xs, us = _solve(x0, phases, models, guesses, centers, radii, bound, margin,
+                        obstacle_range_m)
+        trajs = [Trajectory(dt=ph.dt, x=x, u=u,
+                            fuel_mps=float(np.sum(np.linalg.norm(u, axis=1)) * ph.dt),
+                            iterations=it, clearance_m=_clearance(x[:, :dim], centers, radii))
+                 for ph, x, u in zip(phases, xs, us)]
+        fuel = sum(tr.fuel_mps for tr in trajs)
+        improved = fuel < best_fuel * (1.0 - CONVERGED_RELATIVE)
+        if fuel < best_fuel:
+            best, best_fuel = trajs, fuel
         if not improved:
             break
-        guess = x[:, :dim]
+        guesses = [x[:, :dim] for x in xs]
     return best
 
 
@@ -178,99 +221,133 @@ def _clearance(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> fl
     return float(np.min(d))
 
 
-def _solve(x0: np.ndarray, goal: np.ndarray, guess: np.ndarray, centers: np.ndarray,
-           radii: np.ndarray, a_d: np.ndarray, b_d: np.ndarray, dt: float, n: int,
-           bound: float, margin: float, obstacle_range: float) -> tuple[np.ndarray, np.ndarray]:
-    """One convex solve with the keep-out linearised at ``guess`` (n + 1, dim).
+def _solve(x0: np.ndarray, phases: list[Phase], models: list[tuple[np.ndarray, np.ndarray]],
+           guesses: list[np.ndarray], centers: np.ndarray, radii: np.ndarray, bound: float,
+           margin: float, obstacle_range: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """One convex solve of all legs with the keep-out linearised at ``guesses``.
 
-    Variables ``z = [x_1..x_N, u_0..u_{N-1}, s_0..s_{N-1}]`` (states, commands, epigraph of
-    ``|u_k|``); Clarabel's form ``A z + s = b``, ``s`` in the cones: zero (dynamics, goal),
-    nonnegative (box, keep-out), second-order (``|u_k| <= s_k``).
+    Variables, leg after leg: ``x_1..x_N`` (the state after each step), ``u_0..u_{N-1}``
+    and ``s_0..s_{N-1}`` (the epigraph of ``|u_k|``); a leg starts from the previous leg's
+    ``x_N`` (the first from ``x0``). Clarabel's form ``A z + s = b``, ``s`` in the cones: zero
+    (dynamics, the ends at rest), nonnegative (box, keep-out), second-order (``|u_k| <= s_k``,
+    the capture balls).
     """
-    nx, nu = a_d.shape[0], b_d.shape[1]
-    ks = np.arange(n)
-    x_col = lambda k: (k - 1) * nx    # noqa: E731, first column of x_k (k >= 1)
-    u_col = n * nx + ks * nu          # first column of u_k
-    s_col = n * (nx + nu) + ks        # column of s_k
-    n_var = n * (nx + nu + 1)
-    blocks = []  # (rows, cols, values) of A, rows counted from 0 in each block
+    nx, nu = models[0][0].shape[0], models[0][1].shape[1]
+    dim = nu
+    offsets, col = [], 0  # first column of each leg's x, u and s blocks
+    for ph in phases:
+        offsets.append((col, col + ph.steps * nx, col + ph.steps * (nx + nu)))
+        col += ph.steps * (nx + nu + 1)
+    n_var = col
+    blocks = {'zero': [], 'nonneg': [], 'soc': []}  # (rows, cols, vals, rhs, n_rows)
 
-    # dynamics: x_{k+1} - A x_k - B u_k = 0, k = 0..N-1 (x_0 known: A x_0 to the right side)
+    def add(kind: str, rows, cols, vals, rhs, n_rows: int) -> None:
+        blocks[kind].append((np.asarray(rows, dtype=int), np.asarray(cols, dtype=int),
+                             np.asarray(vals, dtype=float), np.asarray(rhs, dtype=float),
+                             n_rows))
+
+    q = np.zeros(n_var)
+    p_diag = np.zeros(n_var)
     ri, ci = np.meshgrid(np.arange(nx), np.arange(nx), indexing='ij')
     rb, cb = np.meshgrid(np.arange(nx), np.arange(nu), indexing='ij')
-    r_dyn = [(ks[:, None] * nx + np.arange(nx)).ravel()]
-    c_dyn = [(x_col(ks + 1)[:, None] + np.arange(nx)).ravel()]
-    v_dyn = [np.ones(n * nx)]
-    if n > 1:
-        r_dyn.append((ks[1:, None, None] * nx + ri).ravel())
-        c_dyn.append((x_col(ks[1:])[:, None, None] + ci).ravel())
-        v_dyn.append(np.tile(-a_d.ravel(), n - 1))
-    r_dyn.append((ks[:, None, None] * nx + rb).ravel())
-    c_dyn.append((u_col[:, None, None] + cb).ravel())
-    v_dyn.append(np.tile(-b_d.ravel(), n))
-    # the goal: x_N = [goal, 0]
-    r_dyn.append(n * nx + np.arange(nx))
-    c_dyn.append(x_col(n) + np.arange(nx))
-    v_dyn.append(np.ones(nx))
-    b_zero = np.zeros((n + 1) * nx)
-    b_zero[:nx] = a_d @ x0
-    b_zero[n * nx:] = np.concatenate([goal, np.zeros(nu)])
-    n_zero = (n + 1) * nx
-    blocks.append((np.concatenate(r_dyn), np.concatenate(c_dyn), np.concatenate(v_dyn)))
-
-    # box: bound - u >= 0, bound + u >= 0
-    cols_u = (u_col[:, None] + np.arange(nu)).ravel()
-    m = len(cols_u)
-    blocks.append((n_zero + np.concatenate([2 * np.arange(m), 2 * np.arange(m) + 1]),
-                   np.concatenate([cols_u, cols_u]), np.concatenate([np.ones(m), -np.ones(m)])))
-    b_box = np.full(2 * m, bound)
-
-    # keep-out half-planes at the guess: n . p_k >= n . c + r + margin, k = 1..N
-    g = guess[1:]                                          # (n, dim)
-    offset = g[:, None, :] - centers[None]                 # (n, m, dim)
-    dist = np.linalg.norm(offset, axis=2)                  # (n, m)
-    k_idx, j_idx = np.nonzero((dist - radii[None] <= obstacle_range) & (dist > 0.0))
-    normals = offset[k_idx, j_idx] / dist[k_idx, j_idx, None]   # (h, dim)
-    h = len(k_idx)
-    row0 = n_zero + 2 * m
-    blocks.append(((row0 + np.arange(h))[:, None].repeat(nu, 1).ravel(),
-                   (x_col(k_idx + 1)[:, None] + np.arange(nu)).ravel(), -normals.ravel()))
-    b_keep = -(np.sum(normals * centers[j_idx], axis=1) + radii[j_idx] + margin)
-    n_nonneg = 2 * m + h
-
-    # |u_k| <= s_k: cone rows (s_k, u_k)
-    row0 = n_zero + n_nonneg
-    cone = row0 + ks[:, None] * (nu + 1)
-    blocks.append((np.concatenate([cone.ravel(), (cone + 1 + np.arange(nu)).ravel()]),
-                   np.concatenate([s_col, (u_col[:, None] + np.arange(nu)).ravel()]),
-                   -np.ones(n + n * nu)))
-    n_rows = row0 + n * (nu + 1)
-    a_mat = sparse.csc_matrix((np.concatenate([b[2] for b in blocks]),
-                               (np.concatenate([b[0] for b in blocks]),
-                                np.concatenate([b[1] for b in blocks]))),
-                              shape=(n_rows, n_var))
-    rhs = np.concatenate([b_zero, b_box, b_keep, np.zeros(n * (nu + 1))])
-    q = np.zeros(n_var)
-    q[n * (nx + nu):] = dt
-    p_diag = np.zeros(n_var)
-    p_diag[n * nx:n * (nx + nu)] = 2.0 * REGULARIZATION * dt
-    p_mat = sparse.diags(p_diag, format='csc')
-    cones = [clarabel.ZeroConeT(n_zero), clarabel.NonnegativeConeT(n_nonneg)]
-    cones += [clarabel.SecondOrderConeT(nu + 1)] * n
+    prev_end = None  # first column of the previous leg's x_N
+    for ph, (a_d, b_d), guess, (ox, ou, os_) in zip(phases, models, guesses, offsets):
+        n = ph.steps
+        ks = np.arange(n)
+        x_col = ox + (ks - 1) * nx        # column of x_k, k >= 1 (k = 0: the leg's start)
+        u_col = ou + ks * nu
+        # dynamics: x_{k+1} - A x_k - B u_k = 0
+        rows = [(ks[:, None] * nx + np.arange(nx)).ravel(),
+                (ks[:, None, None] * nx + rb).ravel()]
+        cols = [(ox + ks[:, None] * nx + np.arange(nx)).ravel(),
+                (u_col[:, None, None] + cb).ravel()]
+        vals = [np.ones(n * nx), np.tile(-b_d.ravel(), n)]
+        if n > 1:
+            rows.append((ks[1:, None, None] * nx + ri).ravel())
+            cols.append((x_col[1:, None, None] + ci).ravel())
+            vals.append(np.tile(-a_d.ravel(), n - 1))
+        rhs = np.zeros(n * nx)
+        if prev_end is None:
+            rhs[:nx] = a_d @ x0
+        else:  # this leg's x_0 is the previous leg's x_N
+            rows.append(ri.ravel())
+            cols.append(prev_end + ci.ravel())
+            vals.append(-a_d.ravel())
+        add('zero', np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), rhs,
+            n * nx)
+        end_col = ox + (n - 1) * nx
+        if ph.capture_radius_m is None:  # at rest on the goal
+            add('zero', np.arange(nx), end_col + np.arange(nx), np.ones(nx),
+                np.concatenate([ph.goal, np.zeros(dim)]), nx)
+        else:  # |p_N - goal| <= r and |v_N| <= v: cones (r, goal - p_N), (v, -v_N)
+            add('soc', np.concatenate([1 + np.arange(dim), dim + 2 + np.arange(dim)]),
+                np.concatenate([end_col + np.arange(dim), end_col + dim + np.arange(dim)]),
+                np.ones(2 * dim),
+                np.concatenate([[ph.capture_radius_m], ph.goal, [ph.capture_speed_mps],
+                                np.zeros(dim)]), 2 * (dim + 1))
+        prev_end = end_col
+        # box: bound - u >= 0, bound + u >= 0
+        cu = (u_col[:, None] + np.arange(nu)).ravel()
+        m = len(cu)
+        add('nonneg', np.concatenate([2 * np.arange(m), 2 * np.arange(m) + 1]),
+            np.concatenate([cu, cu]), np.concatenate([np.ones(m), -np.ones(m)]),
+            np.full(2 * m, bound), 2 * m)
+        # keep-out half-planes at the guess: n . p_k >= n . c + r + margin, k = 1..N
+        offset = guess[1:, None, :] - centers[None]
+        dist = np.linalg.norm(offset, axis=2)
+        k_idx, j_idx = np.nonzero((dist - radii[None] <= obstacle_range) & (dist > 0.0))
+        normals = offset[k_idx, j_idx] / dist[k_idx, j_idx, None]
+        h = len(k_idx)
+        add('nonneg', np.repeat(np.arange(h), nu),
+            (ox + k_idx[:, None] * nx + np.arange(nu)).ravel(), -normals.ravel(),
+            -(np.sum(normals * centers[j_idx], axis=1) + radii[j_idx] + margin), h)
+        # |u_k| <= s_k: cones (s_k, u_k)
+        cone = ks[:, None] * (nu + 1)
+        add('soc', np.concatenate([cone.ravel(), (cone + 1 + np.arange(nu)).ravel()]),
+            np.concatenate([os_ + ks, cu]), -np.ones(n + n * nu), np.zeros(n * (nu + 1)),
+            n * (nu + 1))
+        q[os_:os_ + n] = ph.dt
+        p_diag[ou:ou + n * nu] = 2.0 * REGULARIZATION * ph.dt
+    rows, cols, vals, rhs, cones = [], [], [], [], []
+    row = 0
+    for kind in ('zero', 'nonneg', 'soc'):
+        first = row
+        for r, c, v, b, n_rows in blocks[kind]:
+            rows.append(r + row)
+            cols.append(c)
+            vals.append(v)
+            rhs.append(b)
+            row += n_rows
+        if kind == 'zero':
+            cones.append(clarabel.ZeroConeT(row - first))
+        elif kind == 'nonneg':
+            cones.append(clarabel.NonnegativeConeT(row - first))
+        else:
+            cones += [clarabel.SecondOrderConeT(nu + 1)] * ((row - first) // (nu + 1))
+    a_mat = sparse.csc_matrix((np.concatenate(vals),
+                               (np.concatenate(rows), np.concatenate(cols))),
+                              shape=(row, n_var))
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    sol = clarabel.DefaultSolver(p_mat, q, a_mat, rhs, cones, settings).solve()
+    sol = clarabel.DefaultSolver(sparse.diags(p_diag, format='csc'), q, a_mat,
+                                 np.concatenate(rhs), cones, settings).solve()
     if str(sol.status) not in ('Solved', 'AlmostSolved'):
         raise TrajectoryError(f'fuel-optimal trajectory: Clarabel {sol.status}')
     z = np.asarray(sol.x)
     # the interior point's round-off: clip into the box, then propagate the model exactly,
     # so the reference states and commands are consistent to the last bit
-    u = np.clip(z[n * nx:n * (nx + nu)].reshape(n, nu), -bound, bound)
-    x = np.empty((n + 1, nx))
-    x[0] = x0
-    for k in range(n):
-        x[k + 1] = a_d @ x[k] + b_d @ u[k]
-    return x, u
+    xs, us = [], []
+    start = np.asarray(x0, dtype=float)
+    for ph, (a_d, b_d), (ox, ou, os_) in zip(phases, models, offsets):
+        u = np.clip(z[ou:ou + ph.steps * nu].reshape(ph.steps, nu), -bound, bound)
+        x = np.empty((ph.steps + 1, nx))
+        x[0] = start
+        for k in range(ph.steps):
+            x[k + 1] = a_d @ x[k] + b_d @ u[k]
+        xs.append(x)
+        us.append(u)
+        start = x[-1]
+    return xs, us
 
 
 class TrajectoryReference:
