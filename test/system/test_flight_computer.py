@@ -32,7 +32,9 @@ from debris_core.ros import contract, convert
 from debris_core.world import load_world
 from debris_testing import fc_standin
 from debris_testing.fixtures import wait_for
-from debris_bringup.launcher import executable, main as mission_main, mission_params
+from debris_bringup.launcher import main as mission_main
+from debris_bringup.params import mission_params
+from debris_bringup.processes import executable
 from debris_analysis.metrics import compute_metrics
 from debris_analysis.recording import TopicNames
 

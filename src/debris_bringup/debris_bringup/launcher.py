@@ -19,203 +19,51 @@ Two modes:
   the odometry and consumes the commands (``--remap`` the contract's topics onto its names:
   the rules go to every graph node; the recorder records the real names and the metrics are
   read from them). The flight computer owns the vehicle state. Parameters from
-  ``--fc-params`` (default ``config/flight_computer.yaml``); ``--wall-time`` (default: nodes
-  on the system clock, no /clock) or ``--sim-time`` (the flight computer publishes /clock).
+  ``--fc-params`` (default: the installed ``flight_computer.yaml``); ``--wall-time``
+  (default: nodes on the system clock, no /clock) or ``--sim-time`` (the flight computer
+  publishes /clock).
 
 ``--respawn NODE`` restarts a graph process that dies (same command, at most
 ``MAX_RESPAWNS`` times), as a supervisor on a vehicle would. The recorder runs in both modes.
 
 It exits 0 only if every target was visited, the chaser is back at the dock and nothing
 collided; 1 if the mission failed; 2 on bad input (world or parameter file, arguments).
+
+This module is the supervision (monitor, report, command line); the graph's description and
+parameters are :mod:`debris_bringup.params` (shared with the launch file), the processes
+:mod:`debris_bringup.processes`.
 """
 from __future__ import annotations
 
 import argparse
-import copy
 import datetime
 import json
-import os
 from pathlib import Path
-import shlex
 import signal
-import subprocess
 import sys
 import threading
 import time
 
-from ament_index_python.packages import get_package_prefix, PackageNotFoundError
 import rclpy
 from rclpy.node import Node
 import yaml
 
-from debris_core.ros import contract
-from debris_core.ros.convert import diagnostic_values
-from debris_core.ros.remap import parse_remap_rule
-from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
-                                         FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
-from debris_core.world import load_world, WorldError
-from debris_analysis.recording import TopicNames
 from diagnostic_msgs.msg import DiagnosticArray
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-# (package, executable, node name) in start order; the recorder starts first.
-RECORDER = ('debris_bag', 'recorder', 'recorder')
-GRAPH = (
-    ('chaser_sim', 'sim_node', 'chaser_sim'),
-    ('debris_queue', 'queue_node', 'debris_queue'),
-    ('apf_planner', 'planner_node', 'apf_planner'),
-    ('nmpc_controller', 'nmpc_node', 'nmpc_controller'),
-)
-SIMULATOR = 'chaser_sim'
-SIM_TIME_NODES = ('debris_queue', 'apf_planner', 'nmpc_controller')
-KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], '/**'}
-# Subscribers of the odometry the lockstep simulator waits for: planner, NMPC, recorder.
-ODOM_SUBSCRIBERS = 3
-# Nothing published before the recorder hears it: /clock (queue, planner, NMPC, recorder),
-# commands (plant, recorder), mission status (NMPC, recorder, this launcher's monitor).
-CLOCK_SUBSCRIBERS = 4
-CMD_SUBSCRIBERS = 2
-STATUS_SUBSCRIBERS = 3
-STOP_GRACE_S = 10.0  # s, wall: SIGINT, then SIGKILL after this
+from debris_analysis.recording import TopicNames
+from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
+                                         FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
+from debris_bringup.params import (check_mode_params, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK,
+                                   graph_nodes, load_params, mission_params, parse_remaps,
+                                   RECORDER, SIMULATOR, topic_names, UserError)
+from debris_bringup.processes import Graph
+from debris_core.ros import contract
+from debris_core.ros.convert import diagnostic_values
+from debris_core.config import ConfigError
+from debris_core.world import load_world
+
 MAX_RESPAWNS = 3     # restarts of one --respawn process per run
 CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present) in FC runs
-# Topics of the contract a --remap may rename, with the metrics' TopicNames field of each.
-REMAPPABLE = {
-    contract.TARGETS_TOPIC: 'targets',
-    contract.OBSTACLES_TOPIC: 'obstacles',
-    contract.PATH_TOPIC: 'path',
-    contract.ODOM_TOPIC: 'odom',
-    contract.ACCEL_CMD_TOPIC: 'accel_cmd',
-    contract.MISSION_STATUS_TOPIC: 'mission_status',
-    contract.NMPC_STATUS_TOPIC: 'nmpc_status',
-    contract.DIAGNOSTICS_TOPIC: None,
-}
-
-
-# One BLAS/OpenMP thread per node: the NMPC's small dense algebra only loses to thread
-# wake-ups on a loaded 2-core machine (p99 solve 5.2 ms with threads, 0.70 ms without).
-NODE_ENV = dict(os.environ, OMP_NUM_THREADS='1', OPENBLAS_NUM_THREADS='1')
-
-
-class UserError(Exception):
-    """Bad input from the user: reported as one line, exit status 2."""
-
-
-def executable(package: str, name: str) -> Path:
-    """Return the installed executable of a package, as ``ros2 run`` finds it."""
-    try:
-        prefix = Path(get_package_prefix(package))
-    except PackageNotFoundError:
-        raise UserError(f'package {package!r} not found on AMENT_PREFIX_PATH '
-                        f'(run `make build` and `source scripts/env.sh`)') from None
-    path = prefix / 'lib' / package / name
-    if not os.access(path, os.X_OK):
-        raise UserError(f'{path}: executable missing (rebuild with `make build`)')
-    return path
-
-
-def load_params(path: Path) -> dict:
-    """Read a ``node_name: ros__parameters:`` YAML file and check its structure."""
-    try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
-    except OSError as exc:
-        raise UserError(f'{path}: cannot read parameter file: {exc.strerror}') from None
-    except yaml.YAMLError:
-        raise UserError(f'{path}: not valid YAML') from None
-    if not isinstance(data, dict):
-        raise UserError(f'{path}: must map node names to {{ros__parameters: ...}}')
-    for section, body in data.items():
-        if section not in KNOWN_SECTIONS:
-            raise UserError(f'{path}: {section}: unknown node name '
-                            f'(known: {", ".join(sorted(KNOWN_SECTIONS))})')
-        if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
-            raise UserError(f'{path}: {section}: must contain exactly ros__parameters')
-        if not isinstance(body['ros__parameters'], dict):
-            raise UserError(f'{path}: {section}: ros__parameters must map parameter names '
-                            f'to values')
-    return data
-
-
-def parse_remaps(rules: list[str]) -> dict[str, str]:
-    """Parse ``--remap FROM:=TO`` rules (absolute topic names; FROM a contract topic)."""
-    remaps: dict[str, str] = {}
-    for rule in rules:
-        try:
-            source, target = parse_remap_rule(rule)
-        except ValueError as exc:
-            raise UserError(f'--remap {exc}') from None
-        if source not in REMAPPABLE:
-            raise UserError(f'--remap {rule!r}: {source} is not a topic of the graph '
-                            f'(remappable: {", ".join(sorted(REMAPPABLE))})')
-        if source in remaps:
-            raise UserError(f'--remap {rule!r}: {source} is remapped twice')
-        remaps[source] = target
-    targets = list(remaps.values())
-    if len(set(targets)) != len(targets):
-        raise UserError('--remap: two topics are remapped onto the same name')
-    return remaps
-
-
-def topic_names(remaps: dict[str, str]) -> TopicNames:
-    """Return the names the recording holds the contract's topics under, after remapping."""
-    fields = {field: remaps[topic] for topic, field in REMAPPABLE.items()
-              if field is not None and topic in remaps}
-    return TopicNames(**fields)
-
-
-def graph_nodes(simulator: bool) -> tuple[tuple[str, str, str], ...]:
-    """Return the (package, executable, node name) of the run's graph, in start order."""
-    return tuple(spec for spec in GRAPH if simulator or spec[2] != SIMULATOR)
-
-
-def check_mode_params(path: Path, user: dict, simulator: bool) -> None:
-    """Reject what a parameter file must not set in this mode (one-line UserError)."""
-    for name, body in user.items():
-        if 'use_sim_time' in body['ros__parameters']:
-            raise UserError(f'{path}: {name}: use_sim_time is set by the launcher '
-                            f'(--sim-time or --wall-time): remove it from the file')
-    queue = user.get('debris_queue', {}).get('ros__parameters', {})
-    if any(key == 'apf' or key.startswith('apf.') for key in queue):
-        raise UserError(f'{path}: debris_queue: apf is copied from apf_planner by the '
-                        f'launcher (one planner tuning for the legs and the tsp_obstacle '
-                        f'costs): remove it from the file')
-    if not simulator and SIMULATOR in user:
-        raise UserError(f'{path}: {SIMULATOR}: no simulator runs with --no-sim: remove the '
-                        f'section (the flight computer owns the vehicle state)')
-
-
-def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: Path,
-                   simulator: bool = True, sim_time: bool = True) -> dict:
-    """Merge the user's parameters with what the run derives from the world file and mode.
-
-    In simulator runs the simulator starts at rest at the world's dock; in flight-computer
-    runs (``simulator`` False) there is no simulator section and the flight computer owns the
-    state. ``sim_time`` sets ``use_sim_time`` of the queue, planner and NMPC.
-    """
-    params = copy.deepcopy(user)
-
-    def section(name: str) -> dict:
-        return params.setdefault(name, {}).setdefault('ros__parameters', {})
-
-    for name in (n for _, _, n in graph_nodes(simulator)):
-        section(name)['dim'] = dim
-    for name in SIM_TIME_NODES:
-        section(name)['use_sim_time'] = bool(sim_time)
-    section('debris_queue')['world_file'] = str(world_file.resolve())
-    for key, value in section('apf_planner').items():  # tsp_obstacle: the planner's legs
-        if key == 'apf' or key.startswith('apf.'):
-            section('debris_queue')[key] = copy.deepcopy(value)
-    if simulator:
-        sim = section(SIMULATOR)
-        sim['initial_position'] = [float(v) for v in dock]
-        sim['initial_velocity'] = [0.0] * dim
-        sim.setdefault('min_odom_subscribers', ODOM_SUBSCRIBERS)
-        sim.setdefault('min_clock_subscribers', CLOCK_SUBSCRIBERS if sim_time else 0)
-    section('nmpc_controller').setdefault('min_cmd_subscribers', CMD_SUBSCRIBERS)
-    section('nmpc_controller').setdefault('min_status_subscribers', 1)  # the recorder
-    section('apf_planner').setdefault('min_status_subscribers', STATUS_SUBSCRIBERS)
-    section('recorder')['output_dir'] = str(bag_dir)
-    return params
 
 
 class StatusMonitor(Node):
@@ -237,73 +85,6 @@ class StatusMonitor(Node):
         if values is not None:
             self.values = values
             self.message = msg.status[0].message
-
-
-class Graph:
-    """The child processes of one run."""
-
-    def __init__(self, logs: Path, params_file: Path, remaps: dict[str, str] | None = None,
-                 commands_file: Path | None = None) -> None:
-        self.logs = logs
-        self.params_file = params_file
-        self.remaps = dict(remaps or {})
-        self.commands_file = commands_file
-        self.procs: dict[str, subprocess.Popen] = {}
-        self.commands: dict[str, list[str]] = {}
-        self.respawns: dict[str, int] = {}
-
-    def command(self, package: str, exe: str, remap: bool = True) -> list[str]:
-        """Return the command line of one node: parameter file, then the remapping rules."""
-        cmd = [str(executable(package, exe)), '--ros-args', '--params-file',
-               str(self.params_file)]
-        if remap:
-            for source, target in self.remaps.items():
-                cmd += ['-r', f'{source}:={target}']
-        return cmd
-
-    def start(self, package: str, exe: str, name: str, remap: bool = True) -> None:
-        """Start one node process with the run's parameter file (and remapping rules)."""
-        self.commands[name] = self.command(package, exe, remap)
-        if self.commands_file is not None:
-            with open(self.commands_file, 'a', encoding='utf-8') as f:
-                f.write(f'{name}: {shlex.join(self.commands[name])}\n')
-        self._spawn(name, 'wb')
-
-    def restart(self, name: str) -> None:
-        """Start a process again with the same command (its log is appended to)."""
-        self.respawns[name] = self.respawns.get(name, 0) + 1
-        self._spawn(name, 'ab')
-
-    def _spawn(self, name: str, mode: str) -> None:
-        log = open(self.logs / f'{name}.log', mode)
-        proc = subprocess.Popen(self.commands[name], stdout=log, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True,
-                                env=NODE_ENV)
-        log.close()
-        self.procs[name] = proc
-        (self.logs / f'{name}.pid').write_text(f'{proc.pid}\n', encoding='utf-8')
-
-    def dead(self) -> list[tuple[str, int]]:
-        """Return the processes that exited, with their exit codes."""
-        return [(n, p.returncode) for n, p in self.procs.items() if p.poll() is not None]
-
-    def stop(self, names: list[str]) -> None:
-        """SIGINT the named processes, wait for them, SIGKILL any that hang."""
-        live = [self.procs[n] for n in names if n in self.procs and self.procs[n].poll() is None]
-        for p in live:
-            p.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + STOP_GRACE_S
-        for p in live:
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-
-    def last_line(self, name: str) -> str:
-        """Return the last non-empty output line of a process (its error, if it failed)."""
-        lines = (self.logs / f'{name}.log').read_text(errors='replace').strip().splitlines()
-        return lines[-1] if lines else '(no output)'
 
 
 def run(args: argparse.Namespace) -> int:
@@ -482,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _interrupt) if in_main else None
     try:
         return run(args)
-    except (UserError, WorldError) as exc:
+    except ConfigError as exc:  # UserError, WorldError: the user's files and arguments
         print(f'mission: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -1,0 +1,176 @@
+"""The mission graph's description and its parameters: one place for the launcher and the
+launch file (no processes here).
+
+What nodes a run starts and in which order, which parameter-file sections exist, what the
+launcher derives from the world file and the mode (dimension, the simulator's initial state,
+``use_sim_time``, the start gates), the topic remapping rules and the one-thread environment
+of every node.
+"""
+from __future__ import annotations
+
+import copy
+import os
+from pathlib import Path
+
+import yaml
+
+from debris_analysis.recording import TopicNames
+from debris_core.config import ConfigError
+from debris_core.ros import contract
+from debris_core.ros.remap import parse_remap_rule
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+# (package, executable, node name) in start order; the recorder starts first.
+RECORDER = ('debris_bag', 'recorder', 'recorder')
+
+GRAPH = (
+    ('chaser_sim', 'sim_node', 'chaser_sim'),
+    ('debris_queue', 'queue_node', 'debris_queue'),
+    ('apf_planner', 'planner_node', 'apf_planner'),
+    ('nmpc_controller', 'nmpc_node', 'nmpc_controller'),
+)
+
+SIMULATOR = 'chaser_sim'
+
+SIM_TIME_NODES = ('debris_queue', 'apf_planner', 'nmpc_controller')
+
+KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], '/**'}
+
+# Subscribers of the odometry the lockstep simulator waits for: planner, NMPC, recorder.
+ODOM_SUBSCRIBERS = 3
+
+# Nothing published before the recorder hears it: /clock (queue, planner, NMPC, recorder),
+# commands (plant, recorder), mission status (NMPC, recorder, this launcher's monitor).
+CLOCK_SUBSCRIBERS = 4
+
+CMD_SUBSCRIBERS = 2
+
+STATUS_SUBSCRIBERS = 3
+
+# Topics of the contract a --remap may rename, with the metrics' TopicNames field of each.
+REMAPPABLE = {
+    contract.TARGETS_TOPIC: 'targets',
+    contract.OBSTACLES_TOPIC: 'obstacles',
+    contract.PATH_TOPIC: 'path',
+    contract.ODOM_TOPIC: 'odom',
+    contract.ACCEL_CMD_TOPIC: 'accel_cmd',
+    contract.MISSION_STATUS_TOPIC: 'mission_status',
+    contract.NMPC_STATUS_TOPIC: 'nmpc_status',
+    contract.DIAGNOSTICS_TOPIC: None,
+}
+
+# One BLAS/OpenMP thread per node: the NMPC's small dense algebra only loses to thread
+# wake-ups on a loaded 2-core machine (p99 solve 5.2 ms with threads, 0.70 ms without).
+NODE_ENV = dict(os.environ, OMP_NUM_THREADS='1', OPENBLAS_NUM_THREADS='1')
+
+
+class UserError(ConfigError):
+    """Bad input from the user (files, arguments): reported as one line, exit status 2."""
+
+
+def load_params(path: Path) -> dict:
+    """Read a ``node_name: ros__parameters:`` YAML file and check its structure."""
+    try:
+        data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
+    except OSError as exc:
+        raise UserError(f'{path}: cannot read parameter file: {exc.strerror}') from None
+    except UnicodeDecodeError as exc:
+        raise UserError(f'{path}: not UTF-8 text (byte {exc.start}): a parameter file is '
+                        f'YAML') from None
+    except yaml.YAMLError:
+        raise UserError(f'{path}: not valid YAML') from None
+    if not isinstance(data, dict):
+        raise UserError(f'{path}: must map node names to {{ros__parameters: ...}}')
+    for section, body in data.items():
+        if section not in KNOWN_SECTIONS:
+            raise UserError(f'{path}: {section}: unknown node name '
+                            f'(known: {", ".join(sorted(KNOWN_SECTIONS))})')
+        if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
+            raise UserError(f'{path}: {section}: must contain exactly ros__parameters')
+        if not isinstance(body['ros__parameters'], dict):
+            raise UserError(f'{path}: {section}: ros__parameters must map parameter names '
+                            f'to values')
+    return data
+
+
+def parse_remaps(rules: list[str]) -> dict[str, str]:
+    """Parse ``--remap FROM:=TO`` rules (absolute topic names; FROM a contract topic)."""
+    remaps: dict[str, str] = {}
+    for rule in rules:
+        try:
+            source, target = parse_remap_rule(rule)
+        except ValueError as exc:
+            raise UserError(f'--remap {exc}') from None
+        if source not in REMAPPABLE:
+            raise UserError(f'--remap {rule!r}: {source} is not a topic of the graph '
+                            f'(remappable: {", ".join(sorted(REMAPPABLE))})')
+        if source in remaps:
+            raise UserError(f'--remap {rule!r}: {source} is remapped twice')
+        remaps[source] = target
+    targets = list(remaps.values())
+    if len(set(targets)) != len(targets):
+        raise UserError('--remap: two topics are remapped onto the same name')
+    return remaps
+
+
+def topic_names(remaps: dict[str, str]) -> TopicNames:
+    """Return the names the recording holds the contract's topics under, after remapping."""
+    fields = {field: remaps[topic] for topic, field in REMAPPABLE.items()
+              if field is not None and topic in remaps}
+    return TopicNames(**fields)
+
+
+def graph_nodes(simulator: bool) -> tuple[tuple[str, str, str], ...]:
+    """Return the (package, executable, node name) of the run's graph, in start order."""
+    return tuple(spec for spec in GRAPH if simulator or spec[2] != SIMULATOR)
+
+
+def check_mode_params(path: Path, user: dict, simulator: bool) -> None:
+    """Reject what a parameter file must not set in this mode (one-line UserError)."""
+    for name, body in user.items():
+        if 'use_sim_time' in body['ros__parameters']:
+            raise UserError(f'{path}: {name}: use_sim_time is set by the launcher '
+                            f'(--sim-time or --wall-time): remove it from the file')
+    queue = user.get('debris_queue', {}).get('ros__parameters', {})
+    if any(key == 'apf' or key.startswith('apf.') for key in queue):
+        raise UserError(f'{path}: debris_queue: apf is copied from apf_planner by the '
+                        f'launcher (one planner tuning for the legs and the tsp_obstacle '
+                        f'costs): remove it from the file')
+    if not simulator and SIMULATOR in user:
+        raise UserError(f'{path}: {SIMULATOR}: no simulator runs with --no-sim: remove the '
+                        f'section (the flight computer owns the vehicle state)')
+
+
+def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: Path,
+                   simulator: bool = True, sim_time: bool = True) -> dict:
+    """Merge the user's parameters with what the run derives from the world file and mode.
+
+    In simulator runs the simulator starts at rest at the world's dock; in flight-computer
+    runs (``simulator`` False) there is no simulator section and the flight computer owns the
+    state. ``sim_time`` sets ``use_sim_time`` of the queue, planner and NMPC.
+    """
+    params = copy.deepcopy(user)
+
+    def section(name: str) -> dict:
+        return params.setdefault(name, {}).setdefault('ros__parameters', {})
+
+    for name in (n for _, _, n in graph_nodes(simulator)):
+        section(name)['dim'] = dim
+    for name in SIM_TIME_NODES:
+        section(name)['use_sim_time'] = bool(sim_time)
+    section('debris_queue')['world_file'] = str(world_file.resolve())
+    for key, value in section('apf_planner').items():  # tsp_obstacle: the planner's legs
+        if key == 'apf' or key.startswith('apf.'):
+            section('debris_queue')[key] = copy.deepcopy(value)
+    if simulator:
+        sim = section(SIMULATOR)
+        sim['initial_position'] = [float(v) for v in dock]
+        sim['initial_velocity'] = [0.0] * dim
+        sim.setdefault('min_odom_subscribers', ODOM_SUBSCRIBERS)
+        sim.setdefault('min_clock_subscribers', CLOCK_SUBSCRIBERS if sim_time else 0)
+    section('nmpc_controller').setdefault('min_cmd_subscribers', CMD_SUBSCRIBERS)
+    section('nmpc_controller').setdefault('min_status_subscribers', 1)  # the recorder
+    section('apf_planner').setdefault('min_status_subscribers', STATUS_SUBSCRIBERS)
+    section('recorder')['output_dir'] = str(bag_dir)
+    return params

@@ -1,0 +1,95 @@
+"""The child processes of one run: start as ``ros2 run`` would, stop, respawn."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import shlex
+import signal
+import subprocess
+import time
+
+from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+
+from debris_bringup.params import NODE_ENV, UserError
+
+STOP_GRACE_S = 10.0  # s, wall: SIGINT, then SIGKILL after this
+
+
+def executable(package: str, name: str) -> Path:
+    """Return the installed executable of a package, as ``ros2 run`` finds it."""
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise UserError(f'package {package!r} not found on AMENT_PREFIX_PATH '
+                        f'(run `make build` and `source scripts/env.sh`)') from None
+    path = prefix / 'lib' / package / name
+    if not os.access(path, os.X_OK):
+        raise UserError(f'{path}: executable missing (rebuild with `make build`)')
+    return path
+
+
+class Graph:
+    """The child processes of one run."""
+
+    def __init__(self, logs: Path, params_file: Path, remaps: dict[str, str] | None = None,
+                 commands_file: Path | None = None) -> None:
+        self.logs = logs
+        self.params_file = params_file
+        self.remaps = dict(remaps or {})
+        self.commands_file = commands_file
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.commands: dict[str, list[str]] = {}
+        self.respawns: dict[str, int] = {}
+
+    def command(self, package: str, exe: str, remap: bool = True) -> list[str]:
+        """Return the command line of one node: parameter file, then the remapping rules."""
+        cmd = [str(executable(package, exe)), '--ros-args', '--params-file',
+               str(self.params_file)]
+        if remap:
+            for source, target in self.remaps.items():
+                cmd += ['-r', f'{source}:={target}']
+        return cmd
+
+    def start(self, package: str, exe: str, name: str, remap: bool = True) -> None:
+        """Start one node process with the run's parameter file (and remapping rules)."""
+        self.commands[name] = self.command(package, exe, remap)
+        if self.commands_file is not None:
+            with open(self.commands_file, 'a', encoding='utf-8') as f:
+                f.write(f'{name}: {shlex.join(self.commands[name])}\n')
+        self._spawn(name, 'wb')
+
+    def restart(self, name: str) -> None:
+        """Start a process again with the same command (its log is appended to)."""
+        self.respawns[name] = self.respawns.get(name, 0) + 1
+        self._spawn(name, 'ab')
+
+    def _spawn(self, name: str, mode: str) -> None:
+        log = open(self.logs / f'{name}.log', mode)
+        proc = subprocess.Popen(self.commands[name], stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, start_new_session=True,
+                                env=NODE_ENV)
+        log.close()
+        self.procs[name] = proc
+        (self.logs / f'{name}.pid').write_text(f'{proc.pid}\n', encoding='utf-8')
+
+    def dead(self) -> list[tuple[str, int]]:
+        """Return the processes that exited, with their exit codes."""
+        return [(n, p.returncode) for n, p in self.procs.items() if p.poll() is not None]
+
+    def stop(self, names: list[str]) -> None:
+        """SIGINT the named processes, wait for them, SIGKILL any that hang."""
+        live = [self.procs[n] for n in names if n in self.procs and self.procs[n].poll() is None]
+        for p in live:
+            p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + STOP_GRACE_S
+        for p in live:
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+    def last_line(self, name: str) -> str:
+        """Return the last non-empty output line of a process (its error, if it failed)."""
+        lines = (self.logs / f'{name}.log').read_text(errors='replace').strip().splitlines()
+        return lines[-1] if lines else '(no output)'
