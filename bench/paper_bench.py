@@ -1,14 +1,25 @@
-"""Table I of the paper reproduced on the default world: paper APF vs grid A* vs APF-MPC.
+"""Table I of the paper reproduced on the default world, against the minimum-fuel optimum.
 
 Run as ``python bench/paper_bench.py`` (``make bench-paper``); this is a measurement, not a
-test. The three methods of ``debris_eval.methods`` fly ``config/default_world.yaml`` in
-the headless mission loop (the graph's cores, no DDS) in the paper's polygon order, with the
-parameters of ``config/mission.yaml``:
+test. The methods of ``debris_eval.methods`` fly ``config/default_world.yaml`` in the
+headless mission loop (the graph's cores, no DDS) in the paper's polygon order, with the
+parameters of ``config/mission.yaml`` (the paper-configuration ones with
+``config/paper.yaml``):
 
 * ``apf``: the paper's potential planner alone, measured as the paper measures it (the path's
   points read as a trajectory sampled every 0.1 s) and flown by a saturated PD tracker;
-* ``astar``: grid A* (20 x 20 cells, string-pulled) flown by the mission's NMPC;
+* ``astar``: grid A* (20 x 20 cells, string-pulled) flown by the NMPC in the paper's
+  configuration (path following, eq. 8 weights);
+* ``apf_mpc_paper``: the integrated APF-MPC in the paper's configuration;
+* ``astar_fuel``: A* legs flown by the project's NMPC (fuel-optimal reference);
 * ``apf_mpc``: the integrated APF-MPC of the mission graph (bit-identical to a graph run).
+
+Each flight is compared with the physical limit at its own mission time
+(``debris_eval.optimum``: the minimum-fuel trajectory, legs at rest on their targets and,
+as the capture rule allows, anywhere in the capture ball). Then the trade-off: every method
+and the optimum over a sweep of the cruise speed (delta-v against mission time, figure 9),
+and the default controller under navigation noise (headless, odometry = truth + Gaussian
+noise; with the Kalman input stage and without).
 
 Then the orbital scenarios (issue 7) on ``config/leo_world.yaml`` (3D, LVLH frame) with the
 parameters of ``config/leo_mission.yaml`` (Clohessy-Wiltshire plant, n for 450 km, dt 2 s,
@@ -47,9 +58,12 @@ import numpy as np  # noqa: E402
 from apf_planner.apf import path_is_clear, plan_leg  # noqa: E402
 from debris_core.world import load_world, World  # noqa: E402
 from debris_eval.grid_astar import GridAstar, GridConfig  # noqa: E402
-from debris_eval.headless import (load_mission_params, mission_order,  # noqa: E402
-                                  MissionParams)
+from debris_eval.headless import (flight_metrics, fly_mission,  # noqa: E402
+                                  load_mission_params, mission_order, MissionParams,
+                                  NavigationNoise)
 from debris_eval.methods import method_metrics  # noqa: E402
+from debris_eval.optimum import (flights_optimum, OptimumConfig, optimum_summary,  # noqa: E402
+                                 VARIANTS)
 from debris_eval.paper_apf import paper_apf_measure, paper_apf_plan  # noqa: E402
 from debris_queue.ordering import mission_sequence, tour_length  # noqa: E402
 
@@ -63,13 +77,22 @@ INFLUENCE = {'fill': False, 'edgecolor': '0.6', 'linestyle': ':', 'linewidth': 0
 DOCK = {'marker': 's', 's': 110, 'color': 'hotpink', 'edgecolor': 'k', 'zorder': 6}
 TARGET = {'marker': 'o', 's': 45, 'color': 'tab:blue', 'zorder': 5}
 COLUMNS = (('apf_paper', 'paper APF (paper measure)'), ('apf', 'paper APF + PD (flown)'),
-           ('astar', 'grid A* + NMPC'), ('apf_mpc', 'APF-MPC (graph)'))
+           ('astar', 'A* + NMPC (paper config.)'), ('apf_mpc_paper', 'APF-MPC (paper config.)'),
+           ('astar_fuel', 'A* + fuel-optimal NMPC'), ('apf_mpc', 'APF-MPC (graph)'))
+FLOWN = ('apf', 'astar', 'apf_mpc_paper', 'astar_fuel', 'apf_mpc')
+BASELINE_PARAMS = REPO / 'config' / 'paper.yaml'
+SWEEP_CRUISE_MPS = (0.2, 0.3, 0.4, 0.5, 0.6)    # m/s, the Pareto sweep of figure 9
+SWEEP_METHODS = ('astar', 'apf_mpc_paper', 'astar_fuel', 'apf_mpc')
+NOISE_LEVELS = ((0.0, 0.0), (0.001, 0.0), (0.005, 0.0), (0.0, 0.001), (0.001, 0.001),
+                (0.005, 0.001))                 # (m, m/s) per axis
+NOISE_SEEDS = (1, 2, 3)
 LEO_WORLD = REPO / 'config' / 'leo_world.yaml'
 LEO_PARAMS = REPO / 'config' / 'leo_mission.yaml'
 SCENARIOS = (  # (key, method, NMPC prediction model or None = the params file's, label)
     ('leo_3d_cw', 'apf_mpc', None, 'APF-MPC, CW NMPC'),
     ('leo_3d_di_on_cw', 'apf_mpc', 'double_integrator', 'APF-MPC, DI NMPC (mismatch)'),
-    ('leo_3d_astar_cw', 'astar', None, 'grid A* 3D + CW NMPC'),
+    ('leo_3d_cw_paper', 'apf_mpc_paper', None, 'APF-MPC, CW NMPC, path following'),
+    ('leo_3d_astar_cw', 'astar', None, 'grid A* 3D + CW NMPC, path following'),
 )
 ROWS = (  # (label, getter on a method's dict, format)
     ('success', lambda m: m['success'], '{}'),
@@ -78,9 +101,16 @@ ROWS = (  # (label, getter on a method's dict, format)
     ('collisions (samples inside)', lambda m: m['collisions'], '{}'),
     ('min clearance (m)', lambda m: m['min_clearance_m'], '{:.3f}'),
     ('delta-v (m/s)', lambda m: m['delta_v_mps'], '{:.3f}'),
-    ('delta-v lower bound (m/s)', lambda m: m.get('delta_v_lower_bound', {}).get(
-        'delta_v_lower_bound_mps'), '{:.3f}'),
-    ('delta-v / bound', lambda m: _ratio(m), '{:.2f}'),
+    ('optimum, rest-to-rest legs, same time (m/s)',
+     lambda m: m['optimum']['rest']['delta_v_mps'], '{:.3f}'),
+    ('delta-v / optimum (rest-to-rest)', lambda m: m['delta_v_mps'] /
+     m['optimum']['rest']['delta_v_mps'], '{:.2f}'),
+    ('optimum, capture-ball legs, same time (m/s)',
+     lambda m: m['optimum']['capture']['delta_v_mps'], '{:.3f}'),
+    ('delta-v / optimum (capture ball)', lambda m: m['delta_v_mps'] /
+     m['optimum']['capture']['delta_v_mps'], '{:.2f}'),
+    ('rest-to-rest on the flown path (m/s)', lambda m: m.get('flown_path_bound', {}).get(
+        'rest_to_rest_mps'), '{:.3f}'),
     ('path length (m)', lambda m: m['paper']['path_length_m'], '{:.2f}'),
     ('fuel = delta-v (m/s)', lambda m: m['paper']['fuel'], '{:.3f}'),
     ('smoothness (m^2/s^4)', lambda m: m['paper']['smoothness'], '{:.4g}'),
@@ -94,11 +124,6 @@ ROWS = (  # (label, getter on a method's dict, format)
      '{:.3f}'),
     ('compute, whole mission (s)', lambda m: m['compute_time_mission_s'], '{:.2f}'),
 )
-
-
-def _ratio(m: dict):
-    bound = m.get('delta_v_lower_bound', {}).get('delta_v_lower_bound_mps')
-    return m['delta_v_mps'] / bound if bound else None
 
 
 def _median(values: list[float]):
@@ -176,9 +201,118 @@ def run_scenarios(world_path: str | Path, params_path: str | Path) -> dict:
     return out
 
 
-SCENARIO_NOTE = ('delta_v_lower_bound is the double-integrator rest-to-rest bound over the '
+# ---------------------------------------------------------------- fuel: optimum, sweep, noise
+
+def with_optimum(world: World, methods: dict, flights: dict, a_max: float) -> None:
+    """Add ``optimum`` (rest and capture variants at the flight's own mission time)."""
+    for name in FLOWN:
+        m, f = methods[name], flights[name]
+        if not m['success']:
+            continue
+        guesses = [f] + [flights[k] for k in ('apf_mpc', 'astar') if k != name
+                         and methods[k]['success']]
+        m['optimum'] = {variant: optimum_summary(flights_optimum(
+            world, guesses, m['mission_time_s'], a_max, OptimumConfig(variant=variant),
+            detours=name == 'apf_mpc')) for variant in VARIANTS}
+
+
+def cruise_sweep(world: World, params: MissionParams, baseline: MissionParams,
+                 order: list[int]) -> dict:
+    """Delta-v and mission time of each method and of the optimum over the cruise speeds."""
+    out = {name: [] for name in SWEEP_METHODS + ('optimum_rest', 'optimum_capture')}
+    for v in SWEEP_CRUISE_MPS:
+        flown = {}
+        for name in SWEEP_METHODS:
+            m, f = method_metrics(name, world, _cruise(params, v), order,
+                                  baseline=_cruise(baseline, v))
+            flown[name] = (m, f)
+            out[name].append({'v_cruise_mps': v, 'success': m['success'],
+                              'delta_v_mps': m['delta_v_mps'],
+                              'mission_time_s': m['mission_time_s']})
+        m, f = flown['apf_mpc']
+        if not m['success']:
+            continue
+        others = [flown[k][1] for k in ('astar_fuel',) if flown[k][0]['success']]
+        for variant in VARIANTS:
+            opt = flights_optimum(world, [f] + others, m['mission_time_s'], params.sim.a_max,
+                                  OptimumConfig(variant=variant), detours=False)
+            out[f'optimum_{variant}'].append({'v_cruise_mps': v, 'success': True,
+                                              'delta_v_mps': opt.delta_v_mps,
+                                              'mission_time_s': opt.total_time_s})
+    return out
+
+
+def _cruise(params: MissionParams, v: float) -> MissionParams:
+    controller = dataclasses.replace(params.controller, v_cruise_mps=v)
+    return dataclasses.replace(params, controller=controller)
+
+
+def noise_table(world: World, params: MissionParams, order: list[int]) -> list[dict]:
+    """The default controller under navigation noise, with and without its Kalman stage."""
+    rows = []
+    for estimator in ('kalman', 'none'):
+        controller = dataclasses.replace(params.controller, estimator=estimator)
+        p = dataclasses.replace(params, controller=controller)
+        for pos_sigma, vel_sigma in NOISE_LEVELS:
+            runs = []
+            for seed in NOISE_SEEDS if (pos_sigma or vel_sigma) else NOISE_SEEDS[:1]:
+                flight = fly_mission(world, p, order=order,
+                                     noise=NavigationNoise(pos_sigma, vel_sigma, seed))
+                runs.append(flight_metrics(flight, p.planner.capture_radius_m))
+            rows.append({'estimator': estimator, 'position_sigma_m': pos_sigma,
+                         'velocity_sigma_mps': vel_sigma, 'runs': len(runs),
+                         'successes': sum(r['success'] for r in runs),
+                         'delta_v_mps_mean': float(np.mean([r['delta_v_mps'] for r in runs])),
+                         'mission_time_s_mean': float(np.mean([r['mission_time_s']
+                                                               for r in runs])),
+                         'min_clearance_m': float(min(r['min_clearance_m'] for r in runs))})
+    for row in rows:
+        ref = next(r for r in rows if r['estimator'] == row['estimator']
+                   and r['position_sigma_m'] == 0.0 and r['velocity_sigma_mps'] == 0.0)
+        row['delta_v_increase'] = row['delta_v_mps_mean'] / ref['delta_v_mps_mean'] - 1.0
+    return rows
+
+
+def format_noise(rows: list[dict]) -> str:
+    """Markdown table of :func:`noise_table`."""
+    lines = ['| estimator | position noise (mm) | velocity noise (mm/s) | success | '
+             'delta-v mean (m/s) | increase | mission time (s) | min clearance (m) |',
+             '|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        lines.append(f'| {r["estimator"]} | {1e3 * r["position_sigma_m"]:g} | '
+                     f'{1e3 * r["velocity_sigma_mps"]:g} | {r["successes"]}/{r["runs"]} | '
+                     f'{r["delta_v_mps_mean"]:.3f} | {100 * r["delta_v_increase"]:+.1f} % | '
+                     f'{r["mission_time_s_mean"]:.1f} | {r["min_clearance_m"]:.3f} |')
+    return '\n'.join(lines)
+
+
+def draw_pareto(sweep: dict, out_dir: Path) -> Path:
+    """Figure 9: delta-v against mission time for each method and the optimum."""
+    fig, ax = _new((8.0, 5.5))
+    styles = {'astar': ('s--', 'A* + NMPC (paper config.)'),
+              'apf_mpc_paper': ('^--', 'APF-MPC (paper config.)'),
+              'astar_fuel': ('D-', 'A* + fuel-optimal NMPC'),
+              'apf_mpc': ('o-', 'APF-MPC (graph)'),
+              'optimum_rest': ('k-', 'optimum, rest-to-rest legs'),
+              'optimum_capture': ('k:', 'optimum, capture-ball legs')}
+    for name, (style, label) in styles.items():
+        pts = [(r['mission_time_s'], r['delta_v_mps']) for r in sweep[name] if r['success']]
+        if pts:
+            x, y = zip(*pts)
+            ax.plot(x, y, style, lw=1.4, ms=5, label=label)
+    ax.set_xlabel('mission time [s]')
+    ax.set_ylabel('delta-v [m/s]')
+    ax.set_title('Fig. 9: fuel against time (cruise speeds '
+                 + ', '.join(f'{v:g}' for v in SWEEP_CRUISE_MPS) + ' m/s)')
+    ax.grid(True, alpha=0.5)
+    ax.legend(fontsize=8)
+    return _save(fig, 'fig9_pareto.png', out_dir)
+
+
+SCENARIO_NOTE = ('flown_path_bound is the double-integrator rest-to-rest delta-v of the '
                  'flown legs; on the CW plant the orbital terms can do part of the work, so '
-                 'there it is a reference, not a strict bound')
+                 'there it is only a reference (the optimum is computed for the double '
+                 'integrator only)')
 
 
 # ---------------------------------------------------------------- figures
@@ -296,9 +430,9 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
     ax.legend(loc='upper right', fontsize=8)
     paths.append(_save(fig, 'fig3_apf_full.png', out_dir))
 
-    # Fig. 4: APF-based trajectory alone (obstacles removed, as in the paper)
+    # Fig. 4: APF-based trajectory alone (the paper removes the obstacles; they are drawn)
     fig, ax = _new()
-    _field(ax, world, obstacles=False, labels=order)
+    _field(ax, world, labels=order)
     mp = measure.path
     ax.plot(mp[:, 0], mp[:, 1], '-', color='tab:blue', lw=1.8,
             label='paper APF path (as measured)')
@@ -308,15 +442,16 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
     ax.legend(loc='upper right', fontsize=8)
     paths.append(_save(fig, 'fig4_apf_trajectory.png', out_dir))
 
-    # Fig. 5: APF-MPC trajectory (obstacles removed, as in the paper)
-    paths.append(_legs_and_flight(world, order, flights['apf_mpc'], False,
+    # Fig. 5: APF-MPC trajectory (the paper removes the obstacles; they are drawn here)
+    paths.append(_legs_and_flight(world, order, flights['apf_mpc'], True,
                                   'planned legs (plan_leg)', 'APF-MPC (flown)',
                                   'Fig. 5: integrated APF-MPC trajectory',
                                   'fig5_apf_mpc_trajectory.png', out_dir))
 
     # Fig. 6: APF-MPC in the field, and its speed / acceleration against the thruster bound
     mpc = flights['apf_mpc']
-    compared = (('APF-MPC', mpc, '-'), ('A* + NMPC', flights['astar'], '--'),
+    compared = (('APF-MPC', mpc, '-'), ('A* + NMPC (paper config.)', flights['astar'], '--'),
+                ('APF-MPC (paper config.)', flights['apf_mpc_paper'], '-.'),
                 ('paper APF + PD', flights['apf'], ':'))
     fig = Figure(figsize=(13.0, 6.2))
     FigureCanvasAgg(fig)
@@ -379,6 +514,20 @@ def draw_figures(world: World, params, order: list[int], flights: dict, measure,
                                   'A* legs (string-pulled)', 'A* + NMPC (flown)',
                                   'Fig. 8: grid A* over the whole tour, flown by the NMPC',
                                   'fig8_astar_full.png', out_dir))
+
+    # Fig. 10: APF-MPC against the optimum (rest-to-rest legs) at its mission time
+    opt = flights_optimum(world, [mpc], float(mpc.t[-1]), params.sim.a_max, detours=False)
+    fig, ax = _new()
+    _field(ax, world, labels=order)
+    ax.plot(mpc.x[:, 0], mpc.x[:, 1], '-', color='tab:red', lw=1.8,
+            label=f'APF-MPC (flown), {mpc.t[-1]:.1f} s')
+    for j, pos in enumerate(opt.positions):
+        ax.plot(pos[:, 0], pos[:, 1], '--', color='k', lw=1.2,
+                label=f'optimum (rest-to-rest legs), {opt.delta_v_mps:.2f} m/s' if j == 0
+                else None)
+    ax.set_title('Fig. 10: APF-MPC and the minimum-fuel trajectory in the same time')
+    ax.legend(loc='upper right', fontsize=8)
+    paths.append(_save(fig, 'fig10_optimum.png', out_dir))
     return paths
 
 
@@ -387,6 +536,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--world', default=str(REPO / 'config' / 'default_world.yaml'))
     parser.add_argument('--params', default=str(REPO / 'config' / 'mission.yaml'))
+    parser.add_argument('--baseline-params', default=str(BASELINE_PARAMS),
+                        help='parameters of the paper-configuration methods')
     parser.add_argument('--out', default=str(RESULT_PATH))
     parser.add_argument('--figures', default=str(FIGURE_DIR))
     parser.add_argument('--leo-world', default=str(LEO_WORLD))
@@ -394,23 +545,33 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     world = load_world(args.world)
     params = load_mission_params(args.params)
+    baseline = load_mission_params(args.baseline_params)
     order = mission_order(world, params)
     plan = paper_apf_plan(world, params, order)
     measure = paper_apf_measure(world, params, order, plan=plan)
     methods, flights = {}, {}
-    for name in ('apf_mpc', 'astar', 'apf'):
+    for name in FLOWN:
         methods[name], flights[name] = method_metrics(name, world, params, order,
-                                                      paper_plan=plan, paper_measure=measure)
+                                                      paper_plan=plan, paper_measure=measure,
+                                                      baseline=baseline)
+    with_optimum(world, methods, flights, params.sim.a_max)
     table_methods = dict(methods, apf_paper=methods['apf']['paper_measure'])
+    sweep = cruise_sweep(world, params, baseline, order)
+    noise = noise_table(world, params, order)
     scenarios = run_scenarios(args.leo_world, args.leo_params)
     result = {
         'world': _rel(args.world),
         'order': [world.target_names[i] for i in order],
-        'methods': {k: methods[k] for k in ('apf', 'astar', 'apf_mpc')},
-        'delta_v_lower_bound_mps':
-            methods['apf_mpc']['delta_v_lower_bound']['delta_v_lower_bound_mps'],
-        'delta_v_lower_bound_note': 'rest-to-rest bound summed over the legs APF-MPC flew '
-                                    '(its flown leg lengths and times), |a| <= a_max sqrt(dim)',
+        'params': _rel(args.params), 'baseline_params': _rel(args.baseline_params),
+        'methods': {k: methods[k] for k in FLOWN},
+        'optimum_note': 'optimum: the minimum-fuel trajectory at each flight\'s mission time '
+                        '(debris_eval.optimum; rest: legs end at rest on their targets, '
+                        'capture: anywhere in the capture ball), a local optimum over the '
+                        'homotopy classes tried',
+        'flown_path_bound_note': 'rest-to-rest delta-v of each flight\'s own legs (flown '
+                                 'lengths and times), |a| <= a_max sqrt(dim): not a floor',
+        'cruise_sweep': sweep,
+        'noise': noise,
         'grid': {'cells': GridConfig().cells, 'smooth': GridConfig().smooth},
         'machine': {'python': sys.version.split()[0], 'platform': platform.platform(),
                     'cpus': os.cpu_count()},
@@ -427,7 +588,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f'Table I on {result["world"]} (order: dock -> {" -> ".join(result["order"])} '
           f'-> dock)\n')
     print(format_table(table_methods))
-    print(f'\ndelta-v lower bound (APF-MPC legs): {result["delta_v_lower_bound_mps"]:.3f} m/s')
+    figures.append(draw_pareto(sweep, Path(args.figures)))
+    print('\nNavigation noise (default controller, headless, mean of '
+          f'{len(NOISE_SEEDS)} seeds):\n')
+    print(format_noise(noise))
     first = next(iter(scenarios.values()))
     print(f'\nOrbital scenarios on {first["world"]} ({first["dim"]}D, plant '
           f'{first["plant"]["model"]}, n = {first["plant"]["mean_motion_radps"]:.6g} rad/s, '

@@ -14,7 +14,7 @@ from debris_core.dynamics import double_integrator
 from debris_core.generator import GeneratorConfig
 from debris_testing.worlds import small_world
 from debris_core.world import parse_world
-from debris_eval.bounds import delta_v_lower_bound, mission_lower_bound
+from debris_eval.bounds import flown_path_bound, rest_to_rest_delta_v
 from debris_eval.campaign import aggregate, CampaignTask, campaign_world
 from debris_eval.grid_astar import GridAstar, GridConfig
 from debris_eval.methods import method_metrics, METHODS
@@ -34,16 +34,16 @@ def params():
 # ---------------------------------------------------------------- lower bound
 
 def test_lower_bound_known_answers():
-    assert delta_v_lower_bound(1.0, 2.0) == pytest.approx(1.0)          # 2 d / T
-    assert delta_v_lower_bound(1.0, 2.0, 1.0) == pytest.approx(2.0)     # pure bang-bang
-    assert delta_v_lower_bound(1.0, 4.0, 1.0) == pytest.approx(4.0 - math.sqrt(12.0))
-    assert delta_v_lower_bound(0.0, 3.0, 0.5) == 0.0
+    assert rest_to_rest_delta_v(1.0, 2.0) == pytest.approx(1.0)          # 2 d / T
+    assert rest_to_rest_delta_v(1.0, 2.0, 1.0) == pytest.approx(2.0)     # pure bang-bang
+    assert rest_to_rest_delta_v(1.0, 4.0, 1.0) == pytest.approx(4.0 - math.sqrt(12.0))
+    assert rest_to_rest_delta_v(0.0, 3.0, 0.5) == 0.0
     # a huge thrust bound tends to the impulsive bound
-    assert delta_v_lower_bound(2.0, 10.0, 1e6) == pytest.approx(0.4, rel=1e-5)
+    assert rest_to_rest_delta_v(2.0, 10.0, 1e6) == pytest.approx(0.4, rel=1e-5)
     with pytest.raises(ValueError, match='needs'):
-        delta_v_lower_bound(1.0, 1.0, 1.0)   # 4 d / T^2 = 4 > a_max
+        rest_to_rest_delta_v(1.0, 1.0, 1.0)   # 4 d / T^2 = 4 > a_max
     with pytest.raises(ValueError, match='duration_s'):
-        delta_v_lower_bound(1.0, 0.0)
+        rest_to_rest_delta_v(1.0, 0.0)
 
 
 def test_bang_coast_bang_flight_attains_the_bound():
@@ -53,8 +53,8 @@ def test_bang_coast_bang_flight_attains_the_bound():
     profile = [1.0] * 100 + [0.0] * 200 + [-1.0] * 100   # along x, m/s^2
     dv = sum(float(np.linalg.norm(sim.step(np.array([a, 0.0])))) * dt for a in profile)
     np.testing.assert_allclose(sim.x, [3.0, 0.0, 0.0, 0.0], atol=1e-9)
-    assert dv == pytest.approx(delta_v_lower_bound(3.0, 4.0, 1.0), abs=1e-9)
-    assert dv > delta_v_lower_bound(3.0, 4.0)
+    assert dv == pytest.approx(rest_to_rest_delta_v(3.0, 4.0, 1.0), abs=1e-9)
+    assert dv > rest_to_rest_delta_v(3.0, 4.0)
 
 
 # ---------------------------------------------------------------- grid A*
@@ -100,7 +100,7 @@ def test_grid_config_is_validated():
 @pytest.mark.parametrize('method', METHODS)
 def test_each_method_flies_the_small_world(method, params):
     metrics, flight = method_metrics(method, SMALL_WORLD, params)
-    bound = metrics['delta_v_lower_bound']
+    bound = metrics['flown_path_bound']
     assert metrics['targets_total'] == 2
     if metrics['success']:
         assert metrics['collisions'] == 0 and metrics['targets_visited'] == 2
@@ -108,7 +108,7 @@ def test_each_method_flies_the_small_world(method, params):
     # physics: no flight beats the bound over the legs it completed
     flown_dv = float(np.sum(np.linalg.norm(flight.cmd_u, axis=1)) * params.sim.dt)
     assert flown_dv == pytest.approx(metrics['delta_v_mps'], rel=1e-9)
-    assert bound['delta_v_lower_bound_mps'] <= metrics['delta_v_mps'] + 1e-9
+    assert bound['rest_to_rest_mps'] <= metrics['delta_v_mps'] + 1e-9
     assert metrics['headless']['compute_time_mission_s'] > 0.0
     if method != 'apf':
         assert metrics['success'], metrics['headless']['reason']
@@ -134,9 +134,9 @@ def test_pd_tracker_gains_are_validated(params):
 
 def test_lower_bound_of_a_flight_uses_the_norm_of_the_thruster_box(params):
     _, flight = method_metrics('apf_mpc', SMALL_WORLD, params)
-    bound = mission_lower_bound(flight, params.sim.a_max)
+    bound = flown_path_bound(flight, params.sim.a_max)
     assert bound['a_max_norm_mps2'] == pytest.approx(params.sim.a_max * math.sqrt(2.0))
-    assert bound['delta_v_lower_bound_unbounded_mps'] <= bound['delta_v_lower_bound_mps']
+    assert bound['rest_to_rest_unbounded_mps'] <= bound['rest_to_rest_mps']
 
 
 # ---------------------------------------------------------------- campaigns

@@ -1,11 +1,17 @@
-"""A lower bound on the delta-v of a flight: :func:`delta_v_lower_bound`, per leg and summed.
+"""The rest-to-rest delta-v of a flight's own legs: :func:`rest_to_rest_delta_v`, summed.
+
+This is not the mission's floor: it is the bang-coast-bang cost of each leg's flown path
+length in its flown time, from rest to rest. Under the mission's capture rule a leg ends
+anywhere in the capture ball at a small speed, and a shorter path than the flown one may
+exist, so a flight can go below it; the floor is the minimum-fuel trajectory
+(:mod:`debris_eval.optimum`).
 
 A rest-to-rest transfer over distance ``d`` in time ``T`` needs at least ``2 d / T`` of
 delta-v (two impulses); with ``|a| <= a_max`` at least ``a_max T - sqrt(a_max^2 T^2 - 4 a_max
-d)`` (bang-coast-bang). :func:`mission_lower_bound` sums it over the flown legs (flown path
+d)`` (bang-coast-bang). :func:`flown_path_bound` sums it over the flown legs (flown path
 length and time between captures). The per-axis thruster box ``|a_i| <= a_max`` allows
 ``|a|`` up to ``a_max sqrt(dim)``, so that is the ``a_max`` of the bound (a bound computed
-with a smaller norm would not be a lower bound). The legs start and end at the capture speed
+with a smaller norm would be too high). The legs start and end at the capture speed
 (<= 0.05 m/s), not exactly at rest: the bound is the issue's rest-to-rest one;
 ``boundary_speed_mps`` reports the speeds that make it so.
 """
@@ -19,8 +25,8 @@ from debris_core.geometry import path_length
 from debris_eval.headless import Flight
 
 
-def delta_v_lower_bound(distance_m: float, duration_s: float,
-                        a_max: float | None = None) -> float:
+def rest_to_rest_delta_v(distance_m: float, duration_s: float,
+                         a_max: float | None = None) -> float:
     """Minimum delta-v (m/s) of a rest-to-rest transfer over ``distance_m`` in ``duration_s``.
 
     ``a_max=None``: unbounded acceleration, ``2 d / T``. Else ``|a| <= a_max`` (m/s^2):
@@ -44,8 +50,8 @@ def delta_v_lower_bound(distance_m: float, duration_s: float,
     return a * big_t - math.sqrt(disc)
 
 
-def mission_lower_bound(flight: Flight, a_max_box: float) -> dict:
-    """Sum of the per-leg lower bounds over the legs the flight completed.
+def flown_path_bound(flight: Flight, a_max_box: float) -> dict:
+    """Sum of the per-leg rest-to-rest delta-v over the legs the flight completed.
 
     Leg ``k`` runs from the capture of the previous goal (the start for leg 0) to its own
     capture; ``d`` is the flown (odometry) path length, ``T`` the time between the two.
@@ -59,15 +65,15 @@ def mission_lower_bound(flight: Flight, a_max_box: float) -> dict:
     for i0, i1 in zip(bounds[:-1], bounds[1:]):
         d = path_length(pos[i0:i1 + 1])
         big_t = float(flight.t[i1] - flight.t[i0])
-        unbounded.append(delta_v_lower_bound(d, big_t))
+        unbounded.append(rest_to_rest_delta_v(d, big_t))
         try:
-            bounded.append(delta_v_lower_bound(d, big_t, a_norm))
+            bounded.append(rest_to_rest_delta_v(d, big_t, a_norm))
         except ValueError:  # only possible thanks to non-zero boundary speeds
             bounded.append(unbounded[-1])
             infeasible += 1
     return {
-        'delta_v_lower_bound_mps': float(sum(bounded)),
-        'delta_v_lower_bound_unbounded_mps': float(sum(unbounded)),
+        'rest_to_rest_mps': float(sum(bounded)),
+        'rest_to_rest_unbounded_mps': float(sum(unbounded)),
         'per_leg_mps': [float(v) for v in bounded],
         'a_max_norm_mps2': a_norm,
         'legs': len(bounded),
@@ -77,4 +83,4 @@ def mission_lower_bound(flight: Flight, a_max_box: float) -> dict:
     }
 
 
-__all__ = ['delta_v_lower_bound', 'mission_lower_bound']
+__all__ = ['rest_to_rest_delta_v', 'flown_path_bound']

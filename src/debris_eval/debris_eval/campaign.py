@@ -154,7 +154,7 @@ def _rate(flags: list[bool]) -> dict:
 def _summary(metrics: dict) -> dict:
     """The per-world numbers a campaign aggregates (a small subset of the metrics dict)."""
     head = metrics.get('headless', {})
-    bound = metrics.get('delta_v_lower_bound', {})
+    bound = metrics.get('flown_path_bound', {})
     return {
         'success': bool(metrics['success']),
         'state': head.get('state'),
@@ -169,7 +169,7 @@ def _summary(metrics: dict) -> dict:
         'compute_time_s': head.get('compute_time_mission_s'),
         'compute_time_per_leg_max_s': max(head.get('compute_time_per_leg_s') or [0.0]),
         'legs_used_escape': head.get('legs_used_escape', 0),
-        'delta_v_lower_bound_mps': bound.get('delta_v_lower_bound_mps'),
+        'rest_to_rest_mps': bound.get('rest_to_rest_mps'),
     }
 
 
@@ -223,9 +223,9 @@ def aggregate(records: list[dict]) -> dict:
             'min_clearance_m': stats(s['min_clearance_m'] for s in runs),
             'compute_time_s': stats(s['compute_time_s'] for s in runs),
             'compute_time_per_leg_max_s': stats(s['compute_time_per_leg_max_s'] for s in runs),
-            'delta_v_over_lower_bound': stats(
-                s['delta_v_mps'] / s['delta_v_lower_bound_mps'] for s in ok
-                if s['delta_v_lower_bound_mps']),
+            'delta_v_over_flown_path_bound': stats(
+                s['delta_v_mps'] / s['rest_to_rest_mps'] for s in ok
+                if s['rest_to_rest_mps']),
         }
     both = [r for r in records if r['methods']['apf_mpc']['success']
             and r['methods']['astar']['success']]
@@ -333,14 +333,15 @@ def format_tables(result: dict) -> str:
              f'{result["wall_time_s"]:.0f} s wall'
              + _steal_note(result['machine'].get('cpu_steal_fraction')), '',
              '| method | success | collisions | delta-v median / p95 (m/s) | '
-             'delta-v / bound (median) | mission time median / p95 (s) | '
+             'delta-v / rest-to-rest on own path | mission time median / p95 (s) | '
              'compute per mission median / p95 (s) |',
              '|---|---|---|---|---|---|---|']
     for m, v in result['methods'].items():
         lines.append(
             f'| {v["label"]} | {100 * v["success_rate"]:.1f} % | '
             f'{100 * v["collision_rate"]:.1f} % | {_f(v["delta_v_mps"]["median"])} / '
-            f'{_f(v["delta_v_mps"]["p95"])} | {_f(v["delta_v_over_lower_bound"]["median"], 2)} | '
+            f'{_f(v["delta_v_mps"]["p95"])} | '
+            f'{_f(v["delta_v_over_flown_path_bound"]["median"], 2)} | '
             f'{_f(v["mission_time_s"]["median"], 1)} / {_f(v["mission_time_s"]["p95"], 1)} | '
             f'{_f(v["compute_time_s"]["median"], 2)} / {_f(v["compute_time_s"]["p95"], 2)} |')
     c, pair = result['criterion'], result['paired_apf_mpc_astar']

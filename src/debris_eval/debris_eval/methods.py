@@ -20,14 +20,15 @@ polygon by default), the same simulator, capture logic and metrics code
 ``apf_mpc`` -- the mission graph itself: ``plan_leg`` + the project's NMPC
     (:func:`fly_apf_mpc`).
 
-Each flight also gets its delta-v lower bound (:func:`debris_eval.bounds.mission_lower_bound`).
+Each flight also gets the rest-to-rest delta-v of its own legs
+(:func:`debris_eval.bounds.flown_path_bound`; not the mission's floor: :mod:`debris_eval.optimum`).
 """
 from __future__ import annotations
 
 import dataclasses
 
 from debris_core.world import World
-from debris_eval.bounds import mission_lower_bound
+from debris_eval.bounds import flown_path_bound
 from debris_eval.grid_astar import GridAstar, GridConfig
 from debris_eval.headless import (Flight, flight_metrics, fly_mission, mission_controller,
                                   mission_order, MissionParams)
@@ -94,7 +95,7 @@ def method_metrics(method: str, world: World, params: MissionParams,
     """Fly ``method`` (one of :data:`METHODS`) and return (metrics dict, flight).
 
     The metrics are ``flight_metrics`` (the keys of ``metrics.json``) plus
-    ``delta_v_lower_bound`` (:func:`mission_lower_bound`), the compute times of ``headless``
+    ``flown_path_bound`` (:func:`flown_path_bound`), the compute times of ``headless``
     at the top level (``compute_time_per_leg_s``, ``compute_time_mission_s``) and, for
     ``apf``, ``paper_measure`` (:func:`paper_apf_measure`'s metrics, the same keys);
     ``paper_plan`` reuses a :func:`paper_apf_plan`, ``paper_measure`` a
@@ -115,7 +116,7 @@ def method_metrics(method: str, world: World, params: MissionParams,
         plan = paper_plan if paper_plan is not None else paper_apf_plan(world, params, order)
         flight = fly_paper_apf(world, params, order, plan)
     metrics = _with_compute_times(flight_metrics(flight, params.planner.capture_radius_m))
-    metrics['delta_v_lower_bound'] = mission_lower_bound(flight, params.sim.a_max)
+    metrics['flown_path_bound'] = flown_path_bound(flight, params.sim.a_max)
     if method == 'apf':
         measure = (paper_measure if paper_measure is not None
                    else paper_apf_measure(world, params, order, plan=plan))

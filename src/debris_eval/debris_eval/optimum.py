@@ -233,3 +233,41 @@ def _leg_slope(leg, traj, tour, seeds, centers, radii, model, a_max, t_leg, cfg)
             return 0.0
         fuels.append(tr.fuel_mps)
     return (fuels[0] - fuels[1]) / dt_extra
+
+
+def flight_legs(flight) -> tuple[list[np.ndarray], list[float]]:
+    """A headless flight's legs: positions between captures, and each leg's time (s)."""
+    bounds = [0] + list(flight.capture_idx)
+    d = flight.dim
+    legs = [flight.x[i0:i1 + 1, :d] for i0, i1 in zip(bounds[:-1], bounds[1:])]
+    times = [float(flight.t[i1] - flight.t[i0]) for i0, i1 in zip(bounds[:-1], bounds[1:])]
+    return legs, times
+
+
+def flights_optimum(world, flights: list, total_time_s: float, a_max: float,
+                    cfg: OptimumConfig | None = None, detours: bool = True) -> Optimum:
+    """The optimum of ``world`` in ``total_time_s``, started from completed ``flights``.
+
+    Every flight must have visited the same tour (its legs are the initial guesses; the
+    first gives the initial time split); ``detours`` adds :func:`detour_guesses`.
+    """
+    cfg = cfg if cfg is not None else OptimumConfig()
+    done = [f for f in flights if len(f.capture_idx) == f.n_legs]
+    if not done:
+        raise ValueError('flights_optimum needs at least one completed flight')
+    tour = done[0].tour
+    guesses = [flight_legs(f)[0] for f in done]
+    if detours:
+        guesses += detour_guesses(tour, world.obstacle_centers, world.obstacle_radii,
+                                  cfg.margin_m)
+    return minimum_fuel(tour, world.obstacle_centers, world.obstacle_radii, a_max,
+                        total_time_s, guesses, flight_legs(done[0])[1], cfg)
+
+
+def optimum_summary(opt: Optimum) -> dict:
+    """The JSON-ready numbers of an :class:`Optimum` (no trajectories)."""
+    return {'delta_v_mps': opt.delta_v_mps, 'total_time_s': opt.total_time_s,
+            'leg_times_s': opt.leg_times_s, 'leg_delta_v_mps': opt.leg_delta_v_mps,
+            'min_clearance_m': opt.min_clearance_m, 'starts': opt.starts,
+            'solved': opt.solved, 'best_start': opt.best_start, 'solve_s': opt.solve_s,
+            'local_optimum': opt.local}
