@@ -3,15 +3,15 @@
 <package format="3">
   <name>chaser_sim</name>
   <version>0.1.0</version>
-  <description>Chaser simulator node: exact dynamics with saturation, odometry and /clock.</description>
+  <description>Chaser simulator node: exact zero-order-hold propagation of the shared dynamics (double integrator or Clohessy-Wiltshire) under per-axis thruster saturation, in lockstep with the controller or on a wall timer; publishes odometry and /clock.</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>debris_core</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>debris_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -9,7 +9,7 @@ setup(
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
-        ('share/' + PACKAGE_NAME, ['package.xml']),
+        ('share/' + PACKAGE_NAME, ['package.xml', 'README.md']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -3,13 +3,22 @@
 <package format="3">
   <name>debris_testing</name>
   <version>0.1.0</version>
-  <description>Test support: the stand-in flight computer, process helpers, polling and shared test worlds.</description>
+  <description>Test support: the stand-in flight computer node (own plant, noisy navigation output, thruster commands), the recorder started as a process, an rclpy context and a polling helper for fixtures, and shared test worlds.</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>debris_core</exec_depend>
+  <exec_depend>debris_bag</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ament_flake8</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -3,18 +3,20 @@
 <package format="3">
   <name>nmpc_controller</name>
   <version>0.1.0</version>
-  <description>NMPC node (CasADi): tracks the leg under thruster saturation and keep-out.</description>
+  <description>NMPC node: tracks the planned leg with a CasADi NMPC under thruster saturation and soft keep-out constraints, on Kalman-filtered odometry and a minimum-fuel (Clarabel SOCP) or path-following reference; one acceleration command per control period.</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>debris_core</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>debris_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-casadi-pip</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>casadi-pip</exec_depend>
+  <!-- clarabel (pip): no rosdep key, see README.md -->
 
   <test_depend>python3-pytest</test_depend>
 
