@@ -5,7 +5,8 @@ PYTHON ?= python3
 VENV := .venv
 STAMP := $(VENV)/.requirements-installed
 BUILD_STAMP := install/.built
-SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' | sort) \
+SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' \
+    -o -name 'README.md' | sort) \
     $(wildcard config/*.yaml)
 ENV := source scripts/env.sh &&
 WORLD ?= config/default_world.yaml

@@ -27,7 +27,7 @@ ESTIMATORS = ('kalman', 'none')
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    """Tuning of the odometry filter (the ``estimator.*`` parameters)."""
+    """Tuning of the odometry filter (the ``kalman.*`` parameters)."""
 
     position_sigma_m: float = setting(0.005, range=(0.0, 1.0e6))
     """m, standard deviation of the navigation's position error, per axis."""
