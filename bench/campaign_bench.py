@@ -168,6 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--details', default=str(DETAILS_PATH),
                         help="per-world records (compact JSON); '' to skip")
     parser.add_argument('--no-progress', action='store_true')
+    parser.add_argument('--optimum-worlds', type=int, default=100,
+                        help='worlds (spread over the campaign) that also get the '
+                             'minimum-fuel optimum (0: none)')
     args = parser.parse_args(argv)
     if args.worlds < 1:
         parser.error('--worlds must be >= 1')
@@ -176,8 +179,11 @@ def main(argv: list[str] | None = None) -> int:
     params = load_mission_params(args.params)
     baseline = load_mission_params(args.baseline_params)
     gen = GeneratorConfig(n_targets=args.targets, n_obstacles=args.obstacles)
+    every = max(1, args.worlds // args.optimum_worlds) if args.optimum_worlds > 0 else 0
     tasks = [CampaignTask(args.seed, i, gen, params, baseline=baseline,
-                          fly_orderings=not args.no_orderings)
+                          fly_orderings=not args.no_orderings,
+                          optimum=bool(every) and i % every == 0
+                          and i // every < args.optimum_worlds)
              for i in range(args.worlds)]
     wall0, cpu0, ticks0 = time.perf_counter(), time.process_time(), cpu_ticks()
     records = run_campaign(tasks, args.executor, args.workers, args.dask_address,

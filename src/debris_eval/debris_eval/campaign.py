@@ -22,6 +22,7 @@ from debris_core.generator import GeneratorConfig, generate_world
 from debris_eval.grid_astar import GridAstar, GridConfig
 from debris_eval.headless import MissionParams, STATE_FAILED, STATE_TIMEOUT
 from debris_eval.methods import BASELINE_METHODS, method_metrics, METHODS, paper_configuration
+from debris_eval.optimum import flights_optimum
 from debris_eval.paper_apf import paper_apf_plan
 from debris_queue.ordering import (mission_sequence, obstacle_cost_matrix, ORDERING_METHODS,
                                    polygon_order, tour_cost, tour_length, tsp_order)
@@ -56,6 +57,8 @@ class CampaignTask:
     """A* grid tuning."""
     fly_orderings: bool = True
     """Also fly the apf_mpc mission in the tsp and tsp_obstacle orders (when they differ)."""
+    optimum: bool = False
+    """Also compute the minimum-fuel optimum (rest-to-rest legs) at apf_mpc's mission time."""
 
 
 def campaign_world(task: CampaignTask) -> dict:
@@ -113,13 +116,25 @@ def campaign_world(task: CampaignTask) -> dict:
     flights: dict[tuple[int, ...], dict] = {}
     base = orders[params.queue.ordering] if params.queue.ordering in orders else poly
     # each solver's first flight is its fresh one (apf_mpc, apf_mpc_paper)
+    flown = {}
     for method in ('apf_mpc', 'astar_fuel', 'apf_mpc_paper', 'astar', 'apf'):
-        metrics, _ = method_metrics(
+        metrics, flown[method] = method_metrics(
             method, world, params, base, grid, paper if base == poly else None,
             baseline_solver if method in BASELINE_METHODS else solver, baseline=baseline)
         methods[method] = _summary(metrics)
         if method == 'apf_mpc':
             flights[tuple(base)] = methods[method]
+    optimum = None
+    if task.optimum and methods['apf_mpc']['success']:
+        guesses = [flown[m] for m in ('apf_mpc', 'astar_fuel') if methods[m]['success']]
+        wall0 = time.perf_counter()
+        try:
+            opt = flights_optimum(world, guesses, methods['apf_mpc']['mission_time_s'],
+                                  params.sim.a_max, detours=False)
+            optimum = {'rest_mps': opt.delta_v_mps, 'solved': opt.solved,
+                       'starts': opt.starts, 'compute_s': time.perf_counter() - wall0}
+        except ValueError as exc:
+            optimum = {'rest_mps': None, 'reason': str(exc)[:REASON_CHARS]}
     ordering = {}
     for name in ORDERING_METHODS:
         order = orders[name]
@@ -142,6 +157,7 @@ def campaign_world(task: CampaignTask) -> dict:
         'planners': planners,
         'methods': methods,
         'orderings': ordering,
+        'optimum': optimum,
         'obstacle_matrix_s': matrix_s,
         'cpu_s': time.process_time() - cpu0,
     }
@@ -236,6 +252,14 @@ def aggregate(records: list[dict]) -> dict:
     for m in ('apf_mpc', 'astar'):
         paired[m] = {'delta_v_mps': stats(r['methods'][m]['delta_v_mps'] for r in both),
                      'mission_time_s': stats(r['methods'][m]['mission_time_s'] for r in both)}
+    with_opt = [r for r in records if (r.get('optimum') or {}).get('rest_mps')]
+    optimum = {'worlds': len(with_opt),
+               'apf_mpc_delta_v_over_optimum': stats(
+                   r['methods']['apf_mpc']['delta_v_mps'] / r['optimum']['rest_mps']
+                   for r in with_opt),
+               'optimum_rest_mps': stats(r['optimum']['rest_mps'] for r in with_opt),
+               'note': 'the minimum-fuel trajectory with rest-to-rest legs at apf_mpc\'s '
+                       'mission time (debris_eval.optimum, a local optimum)'}
     feasible = [r for r in records if r['astar_feasible']]
     met = sum(r['methods']['apf_mpc']['success'] for r in feasible)
     criterion = {
@@ -288,7 +312,7 @@ def aggregate(records: list[dict]) -> dict:
         }
     orderings['worlds_all_orderings_succeeded'] = len(flown)
     return {'methods': methods, 'paired_apf_mpc_astar': paired, 'criterion': criterion,
-            'planners': planners, 'orderings': orderings}
+            'optimum': optimum, 'planners': planners, 'orderings': orderings}
 
 
 def tour_length_study(seed: int, sets: int) -> dict:
@@ -347,6 +371,12 @@ def format_tables(result: dict) -> str:
     c, pair = result['criterion'], result['paired_apf_mpc_astar']
     lines += ['', f'Paired worlds (both succeeded): {pair["worlds"]}; APF-MPC uses less '
               f'delta-v than A* + NMPC in {_pct(pair["apf_mpc_lower_delta_v_rate"])} of them.']
+    opt = result.get('optimum') or {}
+    if opt.get('worlds'):
+        ratio = opt['apf_mpc_delta_v_over_optimum']
+        lines += ['', f'APF-MPC delta-v / minimum-fuel optimum (rest-to-rest legs, same '
+                  f'mission time) on {opt["worlds"]} worlds: median {_f(ratio["median"])}, '
+                  f'p95 {_f(ratio["p95"])}, max {_f(ratio["max"])}.']
     lines += ['', f'APF-MPC success where grid A* finds every leg: '
               f'{c["apf_mpc_successes_there"]}/{c["astar_feasible_worlds"]} = '
               f'{100 * (c["apf_mpc_success_rate_there"] or 0):.1f} % '
