@@ -40,8 +40,9 @@ from typing import Callable, Iterator  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from debris_core.generator import GeneratorConfig  # noqa: E402
-from debris_eval.campaign import (aggregate, CampaignTask, campaign_world,  # noqa: E402
-                                  format_tables, stats, tour_length_study)
+from debris_eval.campaign import (aggregate, CAMPAIGN_METHODS, CampaignTask,  # noqa: E402
+                                  campaign_world, format_tables, stats, tour_length_study)
+from debris_eval.methods import METHODS  # noqa: E402
 from debris_eval.headless import load_mission_params  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -168,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--details', default=str(DETAILS_PATH),
                         help="per-world records (compact JSON); '' to skip")
     parser.add_argument('--no-progress', action='store_true')
+    parser.add_argument('--methods', nargs='+', default=list(CAMPAIGN_METHODS),
+                        choices=list(METHODS), help='methods flown per world')
     parser.add_argument('--optimum-worlds', type=int, default=100,
                         help='worlds (spread over the campaign) that also get the '
                              'minimum-fuel optimum (0: none)')
@@ -181,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     gen = GeneratorConfig(n_targets=args.targets, n_obstacles=args.obstacles)
     every = max(1, args.worlds // args.optimum_worlds) if args.optimum_worlds > 0 else 0
     tasks = [CampaignTask(args.seed, i, gen, params, baseline=baseline,
-                          fly_orderings=not args.no_orderings,
+                          fly_orderings=not args.no_orderings, methods=tuple(args.methods),
                           optimum=bool(every) and i % every == 0
                           and i // every < args.optimum_worlds)
              for i in range(args.worlds)]

@@ -15,7 +15,7 @@ from debris_core.generator import GeneratorConfig
 from debris_testing.worlds import small_world
 from debris_core.world import parse_world
 from debris_eval.bounds import flown_path_bound, rest_to_rest_delta_v
-from debris_eval.campaign import aggregate, CampaignTask, campaign_world
+from debris_eval.campaign import aggregate, CAMPAIGN_METHODS, CampaignTask, campaign_world
 from debris_eval.grid_astar import GridAstar, GridConfig
 from debris_eval.methods import method_metrics, METHODS
 from debris_eval.paper_apf import paper_apf_measure, paper_apf_plan
@@ -162,7 +162,7 @@ def test_campaign_worlds_on_a_dask_local_cluster_match_direct_evaluation(params)
     assert [r['index'] for r in via_dask] == [0, 1, 2]
     assert _without_timing(via_dask) == _without_timing(direct)
     summary = aggregate(via_dask)
-    assert set(summary['methods']) == set(METHODS)
+    assert set(summary['methods']) == set(CAMPAIGN_METHODS)
     for method, v in summary['methods'].items():  # the aggregate counts the records
         assert v['success_rate'] == sum(r['methods'][method]['success'] for r in direct) / 3
     assert summary['orderings']['tsp']['tour_length_over_tsp']['mean'] == pytest.approx(1.0)

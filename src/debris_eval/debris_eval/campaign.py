@@ -32,6 +32,8 @@ REASON_CHARS = 160  # failure reasons are cut to this length in campaign records
 SUCCESS_TARGET = 0.99  # issue 5: apf_mpc succeeds in >= 99 % of the worlds A* can solve
 TOUR_STUDY_SIZES = (10, 20, 50)  # points per random set of the tour-length study
 TOUR_STUDY_BUDGET_S = 0.25  # s, fast-tsp local-search budget per set above 20 points
+# flown by default (apf_mpc_paper: bench-paper, or --methods): the cost of a world
+CAMPAIGN_METHODS = ('apf', 'astar', 'astar_fuel', 'apf_mpc')
 METHOD_LABELS = {'apf': 'paper APF + PD', 'astar': 'grid A* + NMPC (paper configuration)',
                  'apf_mpc_paper': 'APF-MPC (paper configuration)',
                  'astar_fuel': 'grid A* + fuel-optimal NMPC',
@@ -59,6 +61,15 @@ class CampaignTask:
     """Also fly the apf_mpc mission in the tsp and tsp_obstacle orders (when they differ)."""
     optimum: bool = False
     """Also compute the minimum-fuel optimum (rest-to-rest legs) at apf_mpc's mission time."""
+    methods: tuple[str, ...] = CAMPAIGN_METHODS
+    """The methods flown (apf_mpc always, and astar for the paired comparison)."""
+
+    def __post_init__(self) -> None:
+        """Known methods, apf_mpc and astar among them."""
+        unknown = sorted(set(self.methods) - set(METHODS))
+        if unknown or not {'apf_mpc', 'astar'} <= set(self.methods):
+            raise ValueError(f'CampaignTask.methods: {list(self.methods)} must be methods of '
+                             f'{list(METHODS)} including apf_mpc and astar')
 
 
 def campaign_world(task: CampaignTask) -> dict:
@@ -117,7 +128,8 @@ def campaign_world(task: CampaignTask) -> dict:
     base = orders[params.queue.ordering] if params.queue.ordering in orders else poly
     # each solver's first flight is its fresh one (apf_mpc, apf_mpc_paper)
     flown = {}
-    for method in ('apf_mpc', 'astar_fuel', 'apf_mpc_paper', 'astar', 'apf'):
+    for method in (m for m in ('apf_mpc', 'astar_fuel', 'apf_mpc_paper', 'astar', 'apf')
+                   if m in task.methods):
         metrics, flown[method] = method_metrics(
             method, world, params, base, grid, paper if base == poly else None,
             baseline_solver if method in BASELINE_METHODS else solver, baseline=baseline)
@@ -126,7 +138,8 @@ def campaign_world(task: CampaignTask) -> dict:
             flights[tuple(base)] = methods[method]
     optimum = None
     if task.optimum and methods['apf_mpc']['success']:
-        guesses = [flown[m] for m in ('apf_mpc', 'astar_fuel') if methods[m]['success']]
+        guesses = [flown[m] for m in ('apf_mpc', 'astar_fuel') if m in methods
+                   and methods[m]['success']]
         wall0 = time.perf_counter()
         try:
             opt = flights_optimum(world, guesses, methods['apf_mpc']['mission_time_s'],
@@ -224,7 +237,7 @@ def aggregate(records: list[dict]) -> dict:
     """The campaign.json ``methods``, ``planners``, ``orderings`` and criterion blocks."""
     n = len(records)
     methods = {}
-    for m in METHODS:
+    for m in (m for m in METHODS if records and m in records[0]['methods']):
         runs = [r['methods'][m] for r in records]
         ok = [s for s in runs if s['success']]
         methods[m] = {

@@ -5,8 +5,13 @@ becomes thrust (delta-v). :class:`OdometryFilter` blends each sample with the pr
 the previous estimate under the command that was applied, using the same linear model the
 NMPC predicts with (double integrator, or Clohessy-Wiltshire in orbit):
 
-    predict:  x- = A(dt) x + B(dt) u,     P- = A P A' + Q(dt)
-    update:   K = P- (P- + R)^-1,         x = x- + K (z - x-),    P = (I - K) P-
+    predict:  x- = A(dt) x + B(dt) u
+    update:   x = x- + K(dt) (z - x-)
+
+with the steady-state Kalman gain ``K = P (P + R)^-1`` of the interval, ``P`` the solution of
+the discrete algebraic Riccati equation ``P = A (P - P (P + R)^-1 P) A' + Q`` (the whole
+state is measured). The gain is computed once per interval length (the control period
+repeats; a flight computer's jitter adds a few more), so an update is two products.
 
 ``R`` is the navigation noise (``position_sigma_m``, ``velocity_sigma_mps`` per axis), ``Q`` a
 random acceleration of ``accel_sigma_mps2`` per axis held over each interval (model errors,
@@ -17,12 +22,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import solve_discrete_are
 
 from debris_core.config import ConfigError, setting
 from debris_core.dynamics import LinearModel
 from debris_core.units import NS_PER_S
 
 ESTIMATORS = ('kalman', 'none')
+MAX_CACHED_INTERVALS = 64  # gains kept for this many distinct sample intervals
 
 
 @dataclass(frozen=True)
@@ -58,33 +65,31 @@ class OdometryFilter:
     def reset(self) -> None:
         """Forget the estimate (the next sample is taken as it is)."""
         self.x: np.ndarray | None = None
-        self.p: np.ndarray | None = None
         self.stamp_ns: int | None = None
 
     def update(self, stamp_ns: int, z: np.ndarray, u_applied: np.ndarray) -> np.ndarray:
         """Filter the sample ``z`` at ``stamp_ns``; ``u_applied`` was held since the last one."""
         z = np.asarray(z, dtype=float)
         if self.x is None or stamp_ns <= self.stamp_ns:
-            self.x, self.p, self.stamp_ns = z.copy(), self._r.copy(), int(stamp_ns)
+            self.x, self.stamp_ns = z.copy(), int(stamp_ns)
             return self.x.copy()
-        a_d, b_d, q = self._matrices(int(stamp_ns) - self.stamp_ns)
+        a_d, b_d, gain = self._matrices(int(stamp_ns) - self.stamp_ns)
         x_pred = a_d @ self.x + b_d @ np.asarray(u_applied, dtype=float)
-        p_pred = a_d @ self.p @ a_d.T + q
-        gain = np.linalg.solve((p_pred + self._r).T, p_pred.T).T
         self.x = x_pred + gain @ (z - x_pred)
-        self.p = (np.eye(len(z)) - gain) @ p_pred
         self.stamp_ns = int(stamp_ns)
         return self.x.copy()
 
     def _matrices(self, dt_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """A, B and the process noise Q of an interval (cached: the period repeats)."""
+        """A, B and the steady-state gain K of an interval (cached: the period repeats)."""
         cached = self._discrete.get(dt_ns)
         if cached is None:
             dt = dt_ns / NS_PER_S
             a_d, b_d = self.model.discretize(dt)
             # a random acceleration held over the interval (zero-order hold): Q = sigma^2 B B'
             q = self.cfg.accel_sigma_mps2 ** 2 * (b_d @ b_d.T)
-            cached = (a_d, b_d, q)
-            if len(self._discrete) < 64:
+            p = solve_discrete_are(a_d.T, np.eye(len(a_d)), q, self._r)  # prior covariance
+            gain = p @ np.linalg.inv(p + self._r)
+            cached = (a_d, b_d, gain)
+            if len(self._discrete) < MAX_CACHED_INTERVALS:
                 self._discrete[dt_ns] = cached
         return cached

@@ -361,6 +361,8 @@ class TrajectoryReference:
     def __init__(self, trajectory: Trajectory, start_ns: int) -> None:
         self.trajectory = trajectory
         self.start_ns = int(start_ns)
+        self._dt_ns = int(round(trajectory.dt * NS_PER_S))
+        self._padded: tuple[np.ndarray, np.ndarray] | None = None  # for aligned stamps
 
     def elapsed_s(self, stamp_ns: int) -> float:
         """s of the trajectory at ``stamp_ns``."""
@@ -368,8 +370,14 @@ class TrajectoryReference:
 
     def error_m(self, stamp_ns: int, position: np.ndarray) -> float:
         """m, distance of ``position`` from the trajectory's position at ``stamp_ns``."""
-        pos, _, _ = self.trajectory.sample(np.array([self.elapsed_s(stamp_ns)]))
-        return float(np.linalg.norm(np.asarray(position, dtype=float) - pos[0]))
+        offset_ns = int(stamp_ns) - self.start_ns
+        traj = self.trajectory
+        if offset_ns >= 0 and offset_ns % self._dt_ns == 0:
+            k = min(offset_ns // self._dt_ns, len(traj.u))
+            ref = traj.x[k, :traj.u.shape[1]]
+        else:
+            ref = traj.sample(np.array([self.elapsed_s(stamp_ns)]))[0][0]
+        return math.dist(position, ref)
 
     def horizon(self, stamp_ns: int, n: int,
                 dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -378,7 +386,22 @@ class TrajectoryReference:
         ``ref_pos[k]``, ``ref_vel[k]``: the trajectory at ``(k + 1) dt`` from now (the
         predicted states x_1..x_N); ``u_ref[k]``: its command over ``[k dt, (k + 1) dt)``.
         """
+        offset_ns = int(stamp_ns) - self.start_ns
+        if offset_ns >= 0 and offset_ns % self._dt_ns == 0 and \
+                abs(dt * NS_PER_S - self._dt_ns) < 1.0:  # on the samples: slices (lockstep)
+            x_pad, u_pad = self._aligned(n)
+            k = min(offset_ns // self._dt_ns, len(self.trajectory.u))
+            dim = u_pad.shape[1]
+            return x_pad[k + 1:k + n + 1, :dim], x_pad[k + 1:k + n + 1, dim:], u_pad[k:k + n]
         t0 = self.elapsed_s(stamp_ns)
-        steps = np.arange(n + 1)
-        pos, vel, u = self.trajectory.sample(t0 + dt * steps)
+        pos, vel, u = self.trajectory.sample(t0 + dt * np.arange(n + 1))
         return pos[1:], vel[1:], u[:-1]
+
+    def _aligned(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """States and commands padded with the rest at the goal for ``n`` more periods."""
+        if self._padded is None or len(self._padded[0]) < len(self.trajectory.x) + n:
+            traj = self.trajectory
+            x_pad = np.vstack([traj.x, np.repeat(traj.x[-1:], n + 1, axis=0)])
+            u_pad = np.vstack([traj.u, np.zeros((n + 1, traj.u.shape[1]))])
+            self._padded = (x_pad, u_pad)
+        return self._padded
