@@ -100,17 +100,19 @@ class Optimum:
 
 
 def detour_guesses(tour: np.ndarray, centers: np.ndarray, radii: np.ndarray,
-                   margin_m: float) -> list[list[np.ndarray]]:
+                   margin_m: float,
+                   base: list[np.ndarray] | None = None) -> list[list[np.ndarray]]:
     """Initial guesses that pass each sphere blocking a straight leg on either side.
 
     For every leg whose straight segment comes within ``margin_m`` of a sphere, one guess per
     side of the nearest blocking sphere (where that side is not blocked by another): the leg
     bent through a waypoint just outside the inflated sphere, on that side, the other legs
-    straight. (A straight leg through a sphere makes a guess infeasible; such guesses are
-    reported as not solved.)
+    those of ``base`` (e.g. a flight's legs; default straight, which a sphere may block: such
+    a guess is then reported as not solved).
     """
     tour = np.asarray(tour, dtype=float)
-    straight = [np.vstack([a, b]) for a, b in zip(tour[:-1], tour[1:])]
+    straight = (list(base) if base is not None
+                else [np.vstack([a, b]) for a, b in zip(tour[:-1], tour[1:])])
     out = []
     for leg, (a, b) in enumerate(zip(tour[:-1], tour[1:])):
         d = b - a
@@ -259,7 +261,7 @@ def flights_optimum(world, flights: list, total_time_s: float, a_max: float,
     guesses = [flight_legs(f)[0] for f in done]
     if detours:
         guesses += detour_guesses(tour, world.obstacle_centers, world.obstacle_radii,
-                                  cfg.margin_m)
+                                  cfg.margin_m, base=guesses[0])
     return minimum_fuel(tour, world.obstacle_centers, world.obstacle_radii, a_max,
                         total_time_s, guesses, flight_legs(done[0])[1], cfg)
 
