@@ -279,7 +279,7 @@ def test_queue_plans_tsp_obstacle_costs_with_its_apf_parameters(tmp_path):
     assert queue.params.apf == tuned
     assert queue.order == expected
     queue.destroy_node()
-    with pytest.raises(ValueError, match=r'parameter apf: .*influence_distance'):
+    with pytest.raises(ValueError, match=r'parameter apf.influence_distance: must be in'):
         QueueNode(parameter_overrides=[Parameter('world_file', value=str(world_file)),
                                        Parameter('apf.influence_distance', value=-1.0)])
 
@@ -324,3 +324,21 @@ def test_nmpc_checks_a_path_that_arrives_before_the_obstacles():
     assert h.spin_until(lambda: nmpc.counters['rejected_paths'] == 1)
     assert nmpc.path is None
     h.close()
+
+
+def test_parameters_are_described_and_a_runtime_change_is_refused():
+    nmpc = nmpc_node()
+    result = nmpc.set_parameters([Parameter('v_cruise_mps', value=0.3)])[0]
+    assert not result.successful and 'read-only' in result.reason
+    assert nmpc.params.v_cruise_mps == 0.4  # nothing changed behind the refusal
+    desc = nmpc.describe_parameter('nmpc.a_max')
+    assert desc.read_only and 'thruster' in desc.description.lower()
+    assert desc.floating_point_range[0].from_value == 0.0
+    assert 'one of' in nmpc.describe_parameter('reference').additional_constraints
+    nmpc.destroy_node()
+
+
+def test_a_parameter_outside_its_range_is_one_config_error():
+    from debris_core.config import ConfigError
+    with pytest.raises(ConfigError, match=r'parameter nmpc.a_max: must be in \[0, 1000\]'):
+        nmpc_node(**{'nmpc.a_max': -0.2})

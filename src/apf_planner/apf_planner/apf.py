@@ -69,6 +69,7 @@ import networkx as nx
 import numpy as np
 
 from debris_core.checks import all_finite, check_obstacles, is_finite_real, is_positive_real
+from debris_core.config import setting
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.geometry import path_clearance as _clearance
 from debris_core.geometry import segment_gaps as _segment_gaps
@@ -87,21 +88,21 @@ BALANCE_RATIO = 0.1  # |grad U| below this fraction of |grad U_att|: stationary 
 class ApfConfig:
     """Tuning of the APF planners (paper defaults where the paper gives them)."""
 
-    step_size: float = 0.01
+    step_size: float = setting(0.01, range=(0.0, 1.0e3))
     """eps of the descent ``x_{k+1} = x_k - eps grad U`` (paper: 0.01); steps are eps |grad U|."""
-    max_steps: int = 400
+    max_steps: int = setting(400, range=(1, 10_000_000))
     """Steps of plan_paper's descent before giving up (paper: 400)."""
-    leg_max_steps: int = 2000
+    leg_max_steps: int = setting(2000, range=(1, 10_000_000))
     """Steps per plan_leg (sub-)leg; the stall test ends true local minima much earlier."""
-    influence_distance: float = 1.0
+    influence_distance: float = setting(1.0, range=(0.0, 1.0e6))
     """m, distance of influence d_0 from a sphere surface (paper: 1)."""
-    repulsion_gain: float = 1.0
+    repulsion_gain: float = setting(1.0, range=(0.0, 1.0e15))
     """alpha of eq. 5-6, repulsion against attraction (paper: unstated; 1 keeps ~0.5 m off)."""
-    goal_tolerance: float = 0.02
+    goal_tolerance: float = setting(0.02, range=(0.0, 1.0e6))
     """m, the goal counts as reached when ``||x - goal||`` is below this."""
-    max_step_length: float = 0.1
+    max_step_length: float = setting(0.1, range=(0.0, 1.0e6))
     """m, clip of one descent step (plan_leg always; plan_paper only if paper_clip_step)."""
-    safety_margin: float = 0.1
+    safety_margin: float = setting(0.1, range=(0.0, 1.0e6))
     """m, plan_leg keeps at least this clearance from every sphere surface."""
     goal_scaled_repulsion: bool = True
     """plan_leg: scale the repulsion down near the goal (Ge & Cui) so the goal is the minimum."""
@@ -109,13 +110,13 @@ class ApfConfig:
     """n of the goal scaling; > 1 keeps the potential differentiable at the goal."""
     goal_scaling_length: float | None = 1.0
     """m, L of the saturated scaling rho^n / (rho^n + L^n); None: Ge & Cui's plain rho^n."""
-    escape: str = 'graph'
+    escape: str = setting('graph', choices=ESCAPE_MODES)
     """plan_leg fallback for true local minima: 'none' (paper) or 'graph' (visibility graph)."""
-    stall_window: int = 50
+    stall_window: int = setting(50, range=(1, 1_000_000))
     """Steps over which plan_leg measures the net motion to detect a stall."""
-    stall_distance: float = 0.005
+    stall_distance: float = setting(0.005, range=(0.0, 1.0e6))
     """m, net motion over stall_window below this is a stall (local minimum or oscillation)."""
-    thin_distance: float = 1e-3
+    thin_distance: float = setting(1e-3, range=(0.0, 1.0e6))
     """m, plan_leg drops path points closer than this to the previously kept point."""
     paper_clip_step: bool = False
     """plan_paper clips each step to max_step_length (the paper does not)."""

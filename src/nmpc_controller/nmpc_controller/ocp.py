@@ -63,6 +63,7 @@ import casadi as ca
 import numpy as np
 
 from debris_core.checks import is_finite_real
+from debris_core.config import setting
 from debris_core.dynamics import LinearModel, SUPPORTED_DIMS, make_model
 
 SOLVERS = ('sqp_qpoases', 'sqp_hpipm', 'ipopt', 'fatrop')
@@ -78,33 +79,33 @@ FUNCTION_INPUTS = ('x0', 'p', 'lbx', 'ubx', 'lbg', 'ubg', 'lam_x0', 'lam_g0')
 class NmpcConfig:
     """Tuning of the NMPC (validated in ``__post_init__``)."""
 
-    horizon: int = 20
+    horizon: int = setting(20, range=(2, 1000))
     """Prediction horizon N in steps (paper: 20)."""
-    dt: float = 0.1
+    dt: float = setting(0.1, range=(0.0, 3600.0))
     """Step of the prediction model and control period in s (paper: 0.1)."""
-    a_max: float = 0.2
+    a_max: float = setting(0.2, range=(0.0, 1000.0))
     """Thruster bound in m/s^2 per axis: the box ``|u_i| <= a_max``."""
-    w_track: float = 1.0
+    w_track: float = setting(1.0, range=(0.0, 1.0e9))
     """Weight on ``|p_k - r_k|^2`` (paper eq. 8 tracking term), 1/m^2."""
-    w_velocity: float = 1.0
+    w_velocity: float = setting(1.0, range=(0.0, 1.0e9))
     """Weight on ``|v_k - v_ref_k|^2`` (beyond the paper: lets the chaser arrive at rest)."""
-    w_terminal: float = 5.0
+    w_terminal: float = setting(5.0, range=(0.0, 1.0e9))
     """Extra weight on the terminal position and velocity errors at k = N."""
-    ctrl_effort_weight: float = 1.0
+    ctrl_effort_weight: float = setting(1.0, range=(0.0, 1.0e12))
     """lambda_1 of eq. 8: weight on ``|u_k|^2`` (u in m/s^2)."""
-    smoothness_weight: float = 10.0
+    smoothness_weight: float = setting(10.0, range=(0.0, 1.0e12))
     """lambda_2 of eq. 8: weight on ``|u_k - u_{k-1}|^2``."""
-    keepout_margin: float = 0.1
+    keepout_margin: float = setting(0.1, range=(0.0, 1.0e6))
     """Clearance in m added to every obstacle radius."""
-    slack_weight: float = 1.0e3
+    slack_weight: float = setting(1.0e3, range=(0.0, 1.0e12))
     """L1 penalty per m of keep-out slack (exact penalty: large against the tracking cost)."""
-    slack_weight_l2: float = 1.0e2
+    slack_weight_l2: float = setting(1.0e2, range=(0.0, 1.0e12))
     """Small L2 penalty per m^2 of keep-out slack (keeps the slack unique, the QP strict)."""
-    max_obstacles: int = 8
+    max_obstacles: int = setting(8, range=(1, 64))
     """K: the K obstacles nearest to the horizon enter the OCP (fixed-size parameter)."""
-    solver: str = 'sqp_qpoases'
+    solver: str = setting('sqp_qpoases', choices=SOLVERS)
     """One of SOLVERS: 'sqp_qpoases' (default, fastest here), 'sqp_hpipm', 'ipopt', 'fatrop'."""
-    max_iter: int = 50
+    max_iter: int = setting(50, range=(1, 100000))
     """Iteration limit of the converged solvers (SQP, IPOPT or FATROP iterations; not RTI)."""
     tol: float = 1e-6
     """Convergence tolerance on primal and dual infeasibility (converged solvers, not RTI)."""
@@ -117,10 +118,10 @@ class NmpcConfig:
     collision-free. ``False`` iterates sqpmethod to convergence (``max_iter``, ``tol``)."""
     model: str = 'double_integrator'
     """Name of the prediction model in ``debris_core.dynamics.MODEL_FACTORIES``."""
-    mean_motion: float = 0.0
+    mean_motion: float = setting(0.0, range=(0.0, 1.0))
     """Mean motion n of the reference orbit in rad/s for 'clohessy_wiltshire' (required > 0
     there); 0 = not used (the other models reject any other value)."""
-    hpipm_mode: str = 'balance'
+    hpipm_mode: str = setting('balance', choices=HPIPM_MODES)
     """HPIPM preset for 'sqp_hpipm': 'speed_abs', 'speed', 'balance' or 'robust'."""
     solver_options: dict = field(default_factory=dict)
     """Extra CasADi options (advanced): merged into the nlpsol options, or with RTI into
