@@ -50,6 +50,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_core.ros import contract
 from debris_bag.metadata import read_metadata
+from debris_core.units import NS_PER_S
 from debris_testing.processes import start_recorder
 
 RESULT_PATH = Path(__file__).resolve().parent / 'results' / 'recorder.json'
@@ -72,7 +73,6 @@ MATCH_TIMEOUT_S = 30.0         # s, wall
 REACHED_FRACTION = 0.95        # a run below this fraction of its rate is publisher-limited
 MAX_BURST = 200                # messages published at most in one catch-up burst
 STAMP_OFFSET = 4               # bytes: CDR encapsulation header, then header.stamp
-NS_PER_S = 1_000_000_000
 ODOM = contract.ODOM_TOPIC
 ODOM_DEPTH = contract.STREAM_QOS.depth   # the simulator's odometry publisher history
 

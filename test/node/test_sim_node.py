@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 from chaser_sim.sim_node import SimNode
 from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
 from debris_core.ros import contract, convert
-from debris_testing.fixtures import wait_for
+from debris_testing.fixtures import stamp_s, wait_for
 
 DEADLINE_S = 20.0
 N_LEO = mean_motion_from_altitude(450e3)  # rad/s
@@ -105,7 +105,7 @@ def test_realtime_mode_steps_on_wall_time_without_waiting_for_commands():
     assert spin_until(ex, lambda: len(odom) >= 10)
     # no command: free flight at 1 m/s, every sample exactly on its stamp's position
     for msg in odom:
-        t = convert.time_s(msg.header.stamp)
+        t = stamp_s(msg.header.stamp)
         x = convert.state_from_odom(msg, 2)
         np.testing.assert_allclose(x, [t, 0.0, 1.0, 0.0], atol=1e-12)
     ex.shutdown()

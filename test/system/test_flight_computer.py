@@ -31,7 +31,7 @@ from debris_bringup.config_files import config_file
 from debris_core.ros import contract, convert
 from debris_core.world import load_world
 from debris_testing import fc_standin
-from debris_testing.fixtures import wait_for
+from debris_testing.fixtures import stamp_s, wait_for
 from debris_bringup.launcher import main as mission_main
 from debris_bringup.params import mission_params
 from debris_bringup.processes import executable
@@ -166,7 +166,7 @@ def messages(bag: Path, topic: str) -> list:
 
 
 def stamps(msgs: list) -> np.ndarray:
-    return np.array([convert.time_s(m.header.stamp) for m in msgs])
+    return np.array([stamp_s(m.header.stamp) for m in msgs])
 
 
 def nmpc_statuses(bag: Path) -> list[tuple[float, dict]]:
@@ -174,7 +174,7 @@ def nmpc_statuses(bag: Path) -> list[tuple[float, dict]]:
     for msg in messages(bag, contract.NMPC_STATUS_TOPIC):
         values = convert.diagnostic_values(msg, 'nmpc')
         if values is not None:
-            out.append((convert.time_s(msg.header.stamp), values))
+            out.append((stamp_s(msg.header.stamp), values))
     return out
 
 
@@ -238,7 +238,7 @@ def test_standin_node_saturates_times_out_and_drops_odometry(tmp_path):
     try:
         poll(lambda: pub.get_subscription_count() > 0 and got['truth'], DEADLINE_S,
              'the stand-in', spin)
-        t_now = lambda: convert.time_s(got['truth'][-1].header.stamp)  # noqa: E731
+        t_now = lambda: stamp_s(got['truth'][-1].header.stamp)  # noqa: E731
         t_cmd_start = t_now()
         # 1.0 m/s^2 along x is beyond a_max: the thrusters give 0.2 m/s^2.
         poll(lambda: (pub.publish(convert.accel_msg([1.0, 0.0], convert.time_msg(0.0), 'map'))

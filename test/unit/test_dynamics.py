@@ -4,8 +4,17 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from chaser_sim.simulator import ChaserSimulator
-from debris_core.dynamics import (DiscreteModel, double_integrator, double_integrator_step,
+from debris_core.dynamics import (DiscreteModel, double_integrator,
                                   make_model, saturate)
+
+
+def double_integrator_step(x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    """Propagate eq. 7 of the paper in closed form (the independent reference)."""
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    dim = u.shape[0]
+    p, v = x[:dim], x[dim:]
+    return np.concatenate([p + v * dt + 0.5 * u * dt * dt, v + u * dt])
 
 
 @pytest.mark.parametrize('dim', [2, 3])

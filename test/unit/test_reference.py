@@ -28,7 +28,7 @@ def test_ends_at_goal_at_rest():
     ref_pos, ref_vel = horizons[-1]
     np.testing.assert_allclose(ref_pos, np.tile(points[-1], (N, 1)), atol=1e-12)
     np.testing.assert_allclose(ref_vel, 0.0, atol=1e-12)
-    assert ref.remaining_length(ref_pos[0]) == pytest.approx(0.0, abs=1e-12)
+    assert (ref.length - ref.project(ref_pos[0])) == pytest.approx(0.0, abs=1e-12)
     np.testing.assert_array_equal(ref.goal, points[-1])
 
 
@@ -107,7 +107,7 @@ def test_bad_queries_rejected():
     with pytest.raises(ValueError, match='position'):
         ref.horizon(np.zeros(3), N, DT)
     with pytest.raises(ValueError, match='position'):
-        ref.remaining_length(np.array([np.nan, 0.0]))
+        ref.project(np.array([np.nan, 0.0]))
     with pytest.raises(ValueError, match='n must'):
         ref.horizon(np.zeros(2), 0, DT)
     with pytest.raises(ValueError, match='dt'):

@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 
+from debris_core.checks import is_finite_real, is_positive_real
 from debris_core.config import ConfigError, setting
 from debris_core.dynamics import make_model, SUPPORTED_DIMS
 
@@ -52,12 +52,11 @@ class SimParams:
         for name in ('dt', 'a_max', 'lockstep_timeout_s', 'command_timeout_s',
                      'start_resend_period_s'):
             value = getattr(self, name)
-            if not value > 0.0:
+            if not is_positive_real(value):
                 raise ConfigError(f'{name}: must be a finite number > 0, got {value!r}')
         for name in ('initial_position', 'initial_velocity'):
             value = list(getattr(self, name))
-            if len(value) != self.dim or not all(
-                    isinstance(v, (int, float)) and math.isfinite(v) for v in value):
+            if len(value) != self.dim or not all(is_finite_real(v) for v in value):
                 raise ConfigError(f'{name}: must be {self.dim} finite numbers, got {value}')
         try:
             make_model(self.model, self.dim, self.mean_motion_radps)

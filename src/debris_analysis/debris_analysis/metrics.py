@@ -62,9 +62,10 @@ from typing import Mapping
 import numpy as np
 
 from debris_core.geometry import path_length
-from debris_analysis.recording import (load_recording, NS_PER_S, Recording, StatusSample,
-                                       TopicNames)
+from debris_analysis.recording import load_recording, Recording, StatusSample, TopicNames
+from debris_core.geometry import as_xyz
 from debris_core.topics import STATE_COMPLETE
+from debris_core.units import NS_PER_S
 
 CURVATURE_MIN_SEGMENT_M = 1e-6   # m, shorter displacements carry no direction
 SPEED_EPS_MPS = 1e-9             # m/s, below this the velocity direction is undefined
@@ -120,8 +121,7 @@ def total_curvature(points: np.ndarray, min_segment: float = CURVATURE_MIN_SEGME
     d = d[np.linalg.norm(d, axis=1) > min_segment] if len(d) else d
     if len(d) < 2:
         return 0.0
-    d3 = np.zeros((len(d), 3))
-    d3[:, :d.shape[1]] = d
+    d3 = as_xyz(d)
     cross = np.linalg.norm(np.cross(d3[:-1], d3[1:]), axis=1)
     dot = np.sum(d3[:-1] * d3[1:], axis=1)
     return float(np.sum(np.arctan2(cross, dot)))

@@ -21,8 +21,8 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
 from debris_bag.metadata import find_mcap_file
+from debris_core.units import NS_PER_S
 
-NS_PER_S = 1_000_000_000
 MISSION_STATUS_NAME = 'mission'
 NMPC_STATUS_NAME = 'nmpc'
 MARKER_SPHERE = 2        # visualization_msgs/Marker.SPHERE

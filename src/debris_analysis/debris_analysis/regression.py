@@ -25,7 +25,8 @@ import threading
 
 import numpy as np
 
-from debris_analysis.recording import load_recording, NS_PER_S, TopicNames
+from debris_analysis.recording import load_recording, TopicNames
+from debris_core.units import NS_PER_S
 from debris_bag.metadata import read_metadata
 
 PROG = 'regress'

@@ -45,9 +45,9 @@ from debris_bag.metadata import BagInfo, BagTopic, read_bag_info
 from debris_bag.qos import (message_times, publisher_profiles, publisher_qos, qos_record,
                             subscription_qos)
 from debris_bag.writer import BagWriter, BagWriterConfig
+from debris_core.units import NS_PER_S
 
 NODE_NAME = 'replay'
-NS_PER_S = 1_000_000_000
 DEFAULT_CLOCK_HZ = 40.0          # Hz, as ros2 bag play --clock
 MAX_SLEEP_S = 0.05               # s, wall: longest sleep between checks for a stop
 POLL_S = 0.02                    # s, wall

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import yaml
+from debris_core.units import NS_PER_S
 
 INFINITE_DURATION_NS = 2 ** 63 - 1       # RMW_DURATION_INFINITE, {9223372036 s, 854775807 ns}
-NS_PER_S = 1_000_000_000
 
 QOS_HISTORY = ('system_default', 'keep_last', 'keep_all', 'unknown')
 QOS_RELIABILITY = ('system_default', 'reliable', 'best_effort', 'best_available', 'unknown')

@@ -91,15 +91,6 @@ def double_integrator(dim: int) -> LinearModel:
     return LinearModel('double_integrator', dim, a_c, b_c)
 
 
-def double_integrator_step(x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-    """Propagate eq. 7 of the paper in closed form (reference for tests)."""
-    x = np.asarray(x, dtype=float)
-    u = np.asarray(u, dtype=float)
-    dim = u.shape[0]
-    p, v = x[:dim], x[dim:]
-    return np.concatenate([p + v * dt + 0.5 * u * dt * dt, v + u * dt])
-
-
 def check_mean_motion(mean_motion: float) -> float:
     """Return ``mean_motion`` (rad/s) as a float; ``ValueError`` unless finite and in range.
 

@@ -27,12 +27,11 @@ from apf_planner.apf import plan_paper
 from debris_core.geometry import as_xyz
 from debris_core.supervisor import LegPlan
 from debris_core.topics import STATE_COMPLETE, STATE_FAILED
+from debris_core.units import NS_PER_S
 from debris_core.world import World
 from debris_eval.headless import Flight, fly_mission, mission_order, MissionParams, PdTracker
 from debris_analysis.metrics import metrics_from_recording
 from debris_analysis.recording import Recording, StatusSample
-
-NS_PER_S = 1_000_000_000
 
 
 @dataclass

@@ -49,12 +49,12 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
+from debris_core.units import NS_PER_S
 
 NODE_NAME = 'fc_standin'
 FC_ODOM_TOPIC = '/fc/nav/odom'                 # nav_msgs/Odometry, best effort
 FC_ACCEL_CMD_TOPIC = '/fc/thrusters/accel_cmd'  # geometry_msgs/AccelStamped, m/s^2
 FC_TRUTH_TOPIC = '/fc/truth/odom'              # nav_msgs/Odometry, noise-free, reliable
-NS_PER_S = 1_000_000_000
 STATUS_LOG_PERIOD_S = 10.0  # s on the stand-in clock between progress lines in the log
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import time
 from typing import Callable, Iterator, TypeVar
 
+from builtin_interfaces.msg import Time
 import rclpy
 
 DEADLINE_S = 30.0  # s, wall: generous bound for every wait (2 shared cores)
@@ -44,3 +45,8 @@ def wait_for(predicate: Callable[[], T], what: str, deadline_s: float = DEADLINE
         else:
             step()
     return value
+
+
+def stamp_s(stamp: Time) -> float:
+    """A ``builtin_interfaces/Time`` in seconds (float: for assertions, not for arithmetic)."""
+    return stamp.sec + stamp.nanosec * 1e-9

@@ -101,10 +101,6 @@ class PathReference:
         self._progress = self._project(self._check_position(position))
         return self._progress
 
-    def remaining_length(self, position: np.ndarray) -> float:
-        """Arc length from the projection of ``position`` to the goal (m); read-only query."""
-        return self.length - self._project(self._check_position(position))
-
     def horizon(self, position: np.ndarray, n: int, dt: float,
                 velocity: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Reference for the next ``n`` steps of ``dt`` s: ``(ref_pos, ref_vel)``, each (n, dim).

@@ -29,11 +29,6 @@ def time_msg_ns(t_ns: int) -> Time:
     return Time(sec=int(t_ns) // NS_PER_S, nanosec=int(t_ns) % NS_PER_S)
 
 
-def time_s(stamp: Time) -> float:
-    """Return a ``builtin_interfaces/Time`` in seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 def time_ns(stamp: Time) -> int:
     """Return a ``builtin_interfaces/Time`` in integer nanoseconds (exact)."""
     return stamp.sec * NS_PER_S + stamp.nanosec
