@@ -48,6 +48,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import Marker, MarkerArray
 
+from debris_core import topics
 from debris_core.ros import contract
 from debris_bag.metadata import read_metadata
 from debris_core.units import NS_PER_S
@@ -73,7 +74,7 @@ MATCH_TIMEOUT_S = 30.0         # s, wall
 REACHED_FRACTION = 0.95        # a run below this fraction of its rate is publisher-limited
 MAX_BURST = 200                # messages published at most in one catch-up burst
 STAMP_OFFSET = 4               # bytes: CDR encapsulation header, then header.stamp
-ODOM = contract.ODOM_TOPIC
+ODOM = topics.ODOM_TOPIC
 ODOM_DEPTH = contract.STREAM_QOS.depth   # the simulator's odometry publisher history
 
 
@@ -125,16 +126,16 @@ def templates(odom_depth: int = ODOM_DEPTH) -> dict:
                                     reliability=ReliabilityPolicy.RELIABLE,
                                     durability=DurabilityPolicy.VOLATILE),
                serialize_message(odom)),
-        contract.ACCEL_CMD_TOPIC: (AccelStamped, contract.STREAM_QOS, serialize_message(cmd)),
-        contract.NMPC_STATUS_TOPIC: (DiagnosticArray, contract.STREAM_QOS,
-                                     serialize_message(nmpc)),
-        contract.MISSION_STATUS_TOPIC: (DiagnosticArray, contract.LATCHED_QOS,
-                                        serialize_message(mission)),
-        contract.CLOCK_TOPIC: (Clock, contract.CLOCK_QOS, serialize_message(Clock())),
-        contract.PATH_TOPIC: (PathMsg, contract.LATCHED_QOS, serialize_message(path)),
-        contract.TARGETS_TOPIC: (PoseArray, contract.LATCHED_QOS, serialize_message(targets)),
-        contract.OBSTACLES_TOPIC: (MarkerArray, contract.LATCHED_QOS,
-                                   serialize_message(obstacles)),
+        topics.ACCEL_CMD_TOPIC: (AccelStamped, contract.STREAM_QOS, serialize_message(cmd)),
+        topics.NMPC_STATUS_TOPIC: (DiagnosticArray, contract.STREAM_QOS,
+                                   serialize_message(nmpc)),
+        topics.MISSION_STATUS_TOPIC: (DiagnosticArray, contract.LATCHED_QOS,
+                                      serialize_message(mission)),
+        topics.CLOCK_TOPIC: (Clock, contract.CLOCK_QOS, serialize_message(Clock())),
+        topics.PATH_TOPIC: (PathMsg, contract.LATCHED_QOS, serialize_message(path)),
+        topics.TARGETS_TOPIC: (PoseArray, contract.LATCHED_QOS, serialize_message(targets)),
+        topics.OBSTACLES_TOPIC: (MarkerArray, contract.LATCHED_QOS,
+                                 serialize_message(obstacles)),
     }
 
 
@@ -208,15 +209,15 @@ def run_once(node, rate_hz: float, duration_s: float, domain: int, work: Path,
 
         def publish(topic: str) -> None:
             data = msgs[topic]
-            if topic != contract.OBSTACLES_TOPIC:   # every other message starts with a stamp
+            if topic != topics.OBSTACLES_TOPIC:   # every other message starts with a stamp
                 data = stamp_bytes(data, time.time_ns())
             pubs[topic].publish(data)
             published[topic] += 1
 
-        for topic in (contract.TARGETS_TOPIC, contract.OBSTACLES_TOPIC):
+        for topic in (topics.TARGETS_TOPIC, topics.OBSTACLES_TOPIC):
             publish(topic)
-        slow = [contract.ACCEL_CMD_TOPIC, contract.NMPC_STATUS_TOPIC,
-                contract.MISSION_STATUS_TOPIC, contract.CLOCK_TOPIC]
+        slow = [topics.ACCEL_CMD_TOPIC, topics.NMPC_STATUS_TOPIC,
+                topics.MISSION_STATUS_TOPIC, topics.CLOCK_TOPIC]
         t0 = time.perf_counter()
         end = t0 + duration_s
         next_slow = t0
@@ -233,7 +234,7 @@ def run_once(node, rate_hz: float, duration_s: float, domain: int, work: Path,
                     publish(topic)
                 next_slow += 1.0 / GRAPH_RATE_HZ
             if now >= next_path:
-                publish(contract.PATH_TOPIC)
+                publish(topics.PATH_TOPIC)
                 next_path += PATH_PERIOD_S
             next_odom = t0 + published[ODOM] / rate_hz
             pause = min(next_odom, next_slow, end) - time.perf_counter()

@@ -15,6 +15,7 @@ from apf_planner.apf import ApfConfig
 from apf_planner.planner_node import PlannerNode
 from debris_core.generator import generate_world, GeneratorConfig, world_to_dict
 from debris_core.geometry import path_clearance
+from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_testing.fixtures import wait_for
 from debris_queue.ordering import mission_sequence
@@ -39,18 +40,18 @@ class Harness:
         self.nodes = nodes
         self.got = {'path': [], 'status': [], 'cmd': [], 'nmpc': [], 'targets': []}
         pub = self.node.create_publisher
-        self.targets = pub(PoseArray, contract.TARGETS_TOPIC, contract.LATCHED_QOS)
-        self.obstacles = pub(MarkerArray, contract.OBSTACLES_TOPIC, contract.LATCHED_QOS)
-        self.odom = pub(Odometry, contract.ODOM_TOPIC, contract.STREAM_QOS)
-        self.path = pub(Path, contract.PATH_TOPIC, contract.LATCHED_QOS)
+        self.targets = pub(PoseArray, topics.TARGETS_TOPIC, contract.LATCHED_QOS)
+        self.obstacles = pub(MarkerArray, topics.OBSTACLES_TOPIC, contract.LATCHED_QOS)
+        self.odom = pub(Odometry, topics.ODOM_TOPIC, contract.STREAM_QOS)
+        self.path = pub(Path, topics.PATH_TOPIC, contract.LATCHED_QOS)
         sub = self.node.create_subscription
-        sub(Path, contract.PATH_TOPIC, self.got['path'].append, contract.LATCHED_QOS)
-        sub(DiagnosticArray, contract.MISSION_STATUS_TOPIC, self.got['status'].append,
+        sub(Path, topics.PATH_TOPIC, self.got['path'].append, contract.LATCHED_QOS)
+        sub(DiagnosticArray, topics.MISSION_STATUS_TOPIC, self.got['status'].append,
             contract.LATCHED_QOS)
-        sub(AccelStamped, contract.ACCEL_CMD_TOPIC, self.got['cmd'].append, contract.STREAM_QOS)
-        sub(DiagnosticArray, contract.NMPC_STATUS_TOPIC, self.got['nmpc'].append,
+        sub(AccelStamped, topics.ACCEL_CMD_TOPIC, self.got['cmd'].append, contract.STREAM_QOS)
+        sub(DiagnosticArray, topics.NMPC_STATUS_TOPIC, self.got['nmpc'].append,
             contract.STREAM_QOS)
-        sub(PoseArray, contract.TARGETS_TOPIC, self.got['targets'].append, contract.LATCHED_QOS)
+        sub(PoseArray, topics.TARGETS_TOPIC, self.got['targets'].append, contract.LATCHED_QOS)
 
     def world(self):
         stamp = convert.time_msg(0.0)
@@ -200,7 +201,7 @@ def test_nmpc_counts_and_reports_solves_longer_than_the_control_period():
     nmpc = nmpc_node(**{'nmpc.dt': 1e-5, 'odom_timeout_s': 0.5})
     h = Harness(nmpc)
     diagnostics = []
-    h.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, diagnostics.append,
+    h.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, diagnostics.append,
                                contract.STREAM_QOS)
     h.give_leg(nmpc)
     for k in range(3):

@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 
 from chaser_sim.sim_node import SimNode
 from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
+from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_testing.fixtures import stamp_s, wait_for
 
@@ -24,9 +25,9 @@ class Commander:
         self.node = node
         self.command = command
         self.odom = []
-        self.pub = node.create_publisher(AccelStamped, contract.ACCEL_CMD_TOPIC,
+        self.pub = node.create_publisher(AccelStamped, topics.ACCEL_CMD_TOPIC,
                                          contract.STREAM_QOS)
-        node.create_subscription(Odometry, contract.ODOM_TOPIC, self.on_odom,
+        node.create_subscription(Odometry, topics.ODOM_TOPIC, self.on_odom,
                                  contract.STREAM_QOS)
 
     def on_odom(self, msg):
@@ -98,7 +99,7 @@ def test_realtime_mode_steps_on_wall_time_without_waiting_for_commands():
     sim = make_sim(mode='realtime', dt=0.02, initial_velocity=[1.0, 0.0])
     helper = rclpy.create_node('listener')
     odom = []
-    helper.create_subscription(Odometry, contract.ODOM_TOPIC, odom.append, contract.STREAM_QOS)
+    helper.create_subscription(Odometry, topics.ODOM_TOPIC, odom.append, contract.STREAM_QOS)
     ex = SingleThreadedExecutor()
     ex.add_node(sim)
     ex.add_node(helper)

@@ -28,6 +28,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 import yaml
 
 from debris_bringup.config_files import config_file
+from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_core.world import load_world
 from debris_testing import fc_standin
@@ -42,8 +43,8 @@ WORLD = config_file('default_world.yaml')
 FC_PARAMS = config_file('flight_computer.yaml')
 FC_ODOM, FC_CMD, FC_TRUTH = (fc_standin.FC_ODOM_TOPIC, fc_standin.FC_ACCEL_CMD_TOPIC,
                              fc_standin.FC_TRUTH_TOPIC)
-REMAPS = ['--remap', f'{contract.ODOM_TOPIC}:={FC_ODOM}',
-          '--remap', f'{contract.ACCEL_CMD_TOPIC}:={FC_CMD}']
+REMAPS = ['--remap', f'{topics.ODOM_TOPIC}:={FC_ODOM}',
+          '--remap', f'{topics.ACCEL_CMD_TOPIC}:={FC_CMD}']
 TOPICS = TopicNames(odom=FC_ODOM, accel_cmd=FC_CMD)
 TRUTH_TOPICS = TopicNames(odom=FC_TRUTH, accel_cmd=FC_CMD)
 A_MAX = 0.2                 # m/s^2, thruster saturation of the stand-in (= nmpc.a_max)
@@ -102,7 +103,7 @@ class Watcher:
     def __init__(self) -> None:
         self.node = rclpy.create_node('fc_test_watcher')
         self.status: dict[str, str] | None = None
-        self.node.create_subscription(DiagnosticArray, contract.MISSION_STATUS_TOPIC,
+        self.node.create_subscription(DiagnosticArray, topics.MISSION_STATUS_TOPIC,
                                       self._on_status, contract.LATCHED_QOS)
 
     def _on_status(self, msg: DiagnosticArray) -> None:
@@ -171,7 +172,7 @@ def stamps(msgs: list) -> np.ndarray:
 
 def nmpc_statuses(bag: Path) -> list[tuple[float, dict]]:
     out = []
-    for msg in messages(bag, contract.NMPC_STATUS_TOPIC):
+    for msg in messages(bag, topics.NMPC_STATUS_TOPIC):
         values = convert.diagnostic_values(msg, 'nmpc')
         if values is not None:
             out.append((stamp_s(msg.header.stamp), values))
@@ -343,14 +344,14 @@ def test_default_mission_flies_against_the_standin_without_simulator(tmp_path):
     bag = run_dir / 'bag'
     info = topic_info(bag)
     # No simulator: nothing on the contract's own odometry/command names, no simulator log.
-    assert info.get(contract.ODOM_TOPIC, {}).get('message_count', 0) == 0
-    assert info.get(contract.ACCEL_CMD_TOPIC, {}).get('message_count', 0) == 0
+    assert info.get(topics.ODOM_TOPIC, {}).get('message_count', 0) == 0
+    assert info.get(topics.ACCEL_CMD_TOPIC, {}).get('message_count', 0) == 0
     assert not (run_dir / 'logs' / 'chaser_sim.log').exists()
     params = yaml.safe_load((run_dir / 'params.yaml').read_text())
     assert 'chaser_sim' not in params
     assert params['nmpc_controller']['ros__parameters']['use_sim_time'] is True
     commands = (run_dir / 'commands.txt').read_text()
-    assert f'-r {contract.ODOM_TOPIC}:={FC_ODOM}' in commands
+    assert f'-r {topics.ODOM_TOPIC}:={FC_ODOM}' in commands
     # The odometry in the bag came from a best-effort publisher.
     offered = info[FC_ODOM]['topic_metadata']['offered_qos_profiles']
     assert [q['reliability'] for q in offered] == ['best_effort']

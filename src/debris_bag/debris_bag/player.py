@@ -38,6 +38,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from debris_core import topics
 from debris_core.ros import contract
 from debris_core.ros.remap import parse_remap_rule
 from debris_bag.definitions import message_class, normalize_type_name
@@ -51,11 +52,11 @@ NODE_NAME = 'replay'
 DEFAULT_CLOCK_HZ = 40.0          # Hz, as ros2 bag play --clock
 MAX_SLEEP_S = 0.05               # s, wall: longest sleep between checks for a stop
 POLL_S = 0.02                    # s, wall
-ODOM_ONLY_LATCHED = (contract.TARGETS_TOPIC, contract.OBSTACLES_TOPIC, contract.PATH_TOPIC,
-                     contract.MISSION_STATUS_TOPIC)
-ODOM_ONLY_RECORDED = (contract.ACCEL_CMD_TOPIC, contract.NMPC_STATUS_TOPIC)
+ODOM_ONLY_LATCHED = (topics.TARGETS_TOPIC, topics.OBSTACLES_TOPIC, topics.PATH_TOPIC,
+                     topics.MISSION_STATUS_TOPIC)
+ODOM_ONLY_RECORDED = (topics.ACCEL_CMD_TOPIC, topics.NMPC_STATUS_TOPIC)
 ODOM_ONLY_RECORDED_TYPES = {  # used when the controller has not advertised the topic yet
-    topic: contract.TOPIC_TYPES[topic] for topic in ODOM_ONLY_RECORDED}
+    topic: topics.TOPIC_TYPES[topic] for topic in ODOM_ONLY_RECORDED}
 
 
 def parse_remap(spec: str) -> tuple[str, str]:
@@ -155,11 +156,11 @@ def select_topics(options: ReplayOptions, topics: dict[str, BagTopic]) -> list[s
     """Return the bag topics to play (sorted), after --topics/--exclude/--odom-only/--clock."""
     names = set(topics)
     if options.odom_only_out is not None:
-        wanted = {contract.ODOM_TOPIC, *ODOM_ONLY_LATCHED}
+        wanted = {topics.ODOM_TOPIC, *ODOM_ONLY_LATCHED}
         if options.clock_hz == 0:
-            wanted.add(contract.CLOCK_TOPIC)
-        if contract.ODOM_TOPIC not in names:
-            raise ValueError(f'the bag has no {contract.ODOM_TOPIC}: nothing to replay')
+            wanted.add(topics.CLOCK_TOPIC)
+        if topics.ODOM_TOPIC not in names:
+            raise ValueError(f'the bag has no {topics.ODOM_TOPIC}: nothing to replay')
         names &= wanted
         names -= set(options.record_topics)
     if options.topics:
@@ -169,7 +170,7 @@ def select_topics(options: ReplayOptions, topics: dict[str, BagTopic]) -> list[s
         names &= set(options.topics)
     names -= set(options.exclude)
     if options.clock_hz > 0:
-        names.discard(contract.CLOCK_TOPIC)   # one clock source: the playback position
+        names.discard(topics.CLOCK_TOPIC)   # one clock source: the playback position
     return sorted(names)
 
 
@@ -209,7 +210,7 @@ class Player(Node):
                 msg_type, out, publisher_qos(topic.offered))
         if not self.played:
             raise ValueError('no topic of the bag is selected for playback')
-        self.clock_pub = (self.create_publisher(Clock, contract.CLOCK_TOPIC,
+        self.clock_pub = (self.create_publisher(Clock, topics.CLOCK_TOPIC,
                                                 contract.CLOCK_QOS)
                           if options.clock_hz > 0 else None)
         self.published = 0
@@ -381,7 +382,7 @@ class Player(Node):
         """
         options = self.options
         if options.odom_only_out is not None:
-            self.wait_for_subscribers([contract.ODOM_TOPIC])
+            self.wait_for_subscribers([topics.ODOM_TOPIC])
             self.start_recording()
         elif options.wait_for_subscribers:
             self.wait_for_subscribers(list(self.played))

@@ -38,7 +38,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
 from debris_core.config import ConfigError
-from debris_core.ros import contract
+from debris_core import topics
 from debris_core.ros.runner import run_node
 from debris_bag.definitions import message_class, normalize_type_name
 from debris_bag.qos import (adapted_qos_key, describe_qos_key, message_times,
@@ -54,7 +54,7 @@ DRAIN_POLL_S = 0.05          # s, wall: no message for this long = nothing pendi
 STRING_ARRAY = Parameter.Type.STRING_ARRAY  # declared without a default: none excluded
 
 # The mission graph's topic contract (README): recorded from the start.
-DEFAULT_TOPICS = [f'{topic}:{type_name}' for topic, type_name in contract.TOPIC_TYPES.items()]
+DEFAULT_TOPICS = [f'{topic}:{type_name}' for topic, type_name in topics.TOPIC_TYPES.items()]
 
 
 def parse_topic_spec(spec: str) -> tuple[str, str]:

@@ -42,7 +42,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from debris_core.ros import contract
+from debris_core import topics
 from debris_core.ros.runner import SignalStop
 from debris_bag.metadata import read_bag_info
 from debris_bag.player import (DEFAULT_CLOCK_HZ, ODOM_ONLY_RECORDED, parse_remap,
@@ -123,7 +123,7 @@ def report_recording(player: Player) -> int:
         print(f'{PROG}: error: the controller published nothing on '
               f'{options.record_topics[0]}', file=sys.stderr, flush=True)
         return EXIT_NO_COMMANDS
-    if contract.ACCEL_CMD_TOPIC in options.record_topics:
+    if topics.ACCEL_CMD_TOPIC in options.record_topics:
         print(f'{PROG}: the commands are not compared here; `ros2 run debris_analysis regress '
               f'BAG OUT [replay options]` replays and compares them', flush=True)
     return EXIT_OK

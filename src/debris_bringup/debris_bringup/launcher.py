@@ -57,6 +57,7 @@ from debris_bringup.params import (check_mode_params, EXIT_BAD_INPUT, EXIT_FAILE
                                    graph_nodes, load_params, mission_params, parse_remaps,
                                    RECORDER, SIMULATOR, topic_names, UserError)
 from debris_bringup.processes import Graph
+from debris_core import topics
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
 from debris_core.config import ConfigError
@@ -69,7 +70,7 @@ CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present
 class StatusMonitor(Node):
     """Follows /mission/status for the launcher (the launcher's own small node)."""
 
-    def __init__(self, status_topic: str = contract.MISSION_STATUS_TOPIC) -> None:
+    def __init__(self, status_topic: str = topics.MISSION_STATUS_TOPIC) -> None:
         super().__init__('mission_launcher')
         self.values: dict[str, str] | None = None
         self.message = ''
@@ -78,7 +79,7 @@ class StatusMonitor(Node):
 
     def clock_publishers(self) -> int:
         """Return the number of /clock publishers in the graph."""
-        return len(self.get_publishers_info_by_topic(contract.CLOCK_TOPIC))
+        return len(self.get_publishers_info_by_topic(topics.CLOCK_TOPIC))
 
     def _on_status(self, msg: DiagnosticArray) -> None:
         values = diagnostic_values(msg, 'mission')
@@ -115,8 +116,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'run folder: {run_dir} ({mode}, nodes on {args.clock} time)', flush=True)
 
     rclpy.init(args=[])  # not sys.argv: rcl would take --remap's FROM:=TO for itself
-    monitor = StatusMonitor(remaps.get(contract.MISSION_STATUS_TOPIC,
-                                       contract.MISSION_STATUS_TOPIC))
+    monitor = StatusMonitor(remaps.get(topics.MISSION_STATUS_TOPIC,
+                                       topics.MISSION_STATUS_TOPIC))
     graph = Graph(logs, params_file, remaps, commands_file)
     outcome = 'timeout'
     t0 = time.monotonic()
@@ -180,9 +181,9 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
             visited = int(v.get('targets_visited', 0))
             print(f'  t = {stamp_s - t_first:7.1f} s  targets visited '
                   f'{visited}/{v["targets_total"]}  state {v["state"]}', flush=True)
-        if v['state'] == contract.STATE_COMPLETE:
+        if v['state'] == topics.STATE_COMPLETE:
             return v['state']
-        if v['state'] == contract.STATE_FAILED:
+        if v['state'] == topics.STATE_FAILED:
             return f'FAILED: {monitor.message}'
     return 'timeout'
 

@@ -16,7 +16,7 @@ import yaml
 
 from debris_analysis.recording import TopicNames
 from debris_core.config import ConfigError
-from debris_core.ros import contract
+from debris_core import topics
 from debris_core.ros.remap import parse_remap_rule
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -50,14 +50,14 @@ STATUS_SUBSCRIBERS = 3
 
 # Topics of the contract a --remap may rename, with the metrics' TopicNames field of each.
 REMAPPABLE = {
-    contract.TARGETS_TOPIC: 'targets',
-    contract.OBSTACLES_TOPIC: 'obstacles',
-    contract.PATH_TOPIC: 'path',
-    contract.ODOM_TOPIC: 'odom',
-    contract.ACCEL_CMD_TOPIC: 'accel_cmd',
-    contract.MISSION_STATUS_TOPIC: 'mission_status',
-    contract.NMPC_STATUS_TOPIC: 'nmpc_status',
-    contract.DIAGNOSTICS_TOPIC: None,
+    topics.TARGETS_TOPIC: 'targets',
+    topics.OBSTACLES_TOPIC: 'obstacles',
+    topics.PATH_TOPIC: 'path',
+    topics.ODOM_TOPIC: 'odom',
+    topics.ACCEL_CMD_TOPIC: 'accel_cmd',
+    topics.MISSION_STATUS_TOPIC: 'mission_status',
+    topics.NMPC_STATUS_TOPIC: 'nmpc_status',
+    topics.DIAGNOSTICS_TOPIC: None,
 }
 
 # One BLAS/OpenMP thread per node: the NMPC's small dense algebra only loses to thread

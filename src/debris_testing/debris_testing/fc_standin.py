@@ -46,6 +46,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
@@ -178,7 +179,7 @@ class FcStandinNode(Node):
         self.create_timer(1.0 / (c.odom_rate_hz * speed), self._on_odom_tick, clock=wall)
         self.clock_pub = None
         if c.time_scale > 0.0:
-            self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK_TOPIC,
+            self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK_TOPIC,
                                                    contract.CLOCK_QOS)
             self.create_timer(1.0 / (c.clock_rate_hz * speed), self._on_clock_tick,
                               clock=wall)

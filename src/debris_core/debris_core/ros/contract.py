@@ -1,16 +1,12 @@
 """The QoS profiles of the topic contract (README), every policy spelled out.
 
 Topic names, types, status names and states are ROS-free and live in
-:mod:`debris_core.topics`; they are re-exported here for the ROS layer's convenience.
+:mod:`debris_core.topics`.
 """
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from debris_core.topics import (  # noqa: F401
-    ACCEL_CMD_TOPIC, CLOCK_TOPIC, DIAGNOSTICS_TOPIC, MISSION_STATUS_TOPIC, NMPC_STATUS_TOPIC,
-    OBSTACLES_TOPIC, ODOM_TOPIC, PATH_TOPIC, STATE_COMPLETE, STATE_EXECUTING, STATE_FAILED,
-    STATE_PLANNING, STATE_WAITING, TARGETS_TOPIC, TOPIC_TYPES)
 
 _UNSET = Duration(nanoseconds=0)  # RMW_DURATION_DEFAULT: deadline/lifespan/lease unspecified
 
