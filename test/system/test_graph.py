@@ -5,6 +5,7 @@ the headless loop, which composes the same cores without DDS.
 """
 import json
 from pathlib import Path
+import subprocess
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -16,6 +17,7 @@ from debris_analysis.metrics import held_delta_v
 from debris_analysis.recording import load_recording
 from debris_bringup.config_files import config_file
 from debris_bringup.launcher import main as mission_main
+from debris_bringup.processes import executable
 from debris_core.world import load_world
 from debris_eval.headless import flight_metrics, fly_mission, load_mission_params
 from debris_testing.worlds import SMALL_3D_WORLD, SMALL_WORLD, write_world
@@ -44,8 +46,14 @@ def odometry(bag_dir: Path) -> np.ndarray:
 
 @pytest.fixture(scope='module')
 def two_runs(tmp_path_factory):
+    """The default mission twice: as ``ros2 run debris_bringup mission`` with no path
+    arguments from a directory outside the repository, and in-process with the files."""
     runs = [tmp_path_factory.mktemp(f'run{i}') for i in range(2)]
-    codes = [fly(config_file('default_world.yaml'), run) for run in runs]
+    elsewhere = tmp_path_factory.mktemp('elsewhere')
+    first = subprocess.run([str(executable('debris_bringup', 'mission')), '--run-dir',
+                            str(runs[0]), '--timeout', '300'], cwd=elsewhere,
+                           stdin=subprocess.DEVNULL, capture_output=True, timeout=600)
+    codes = [first.returncode, fly(config_file('default_world.yaml'), runs[1])]
     return codes, runs
 
 

@@ -145,6 +145,8 @@ def line_bag(tmp_path):
                        odom(t, (0.5 * A * t * t, 0.0, 0.0), (A * t, 0.0, 0.0))))
         if i < N - 1:
             events.append((log_ns(t, 1000), '/chaser/accel_cmd', accel(t, (A, 0.0, 0.0))))
+        if 0 < i < N - 1:  # the planner answers every sample
+            events.append(mission_status(t, 'EXECUTING', 0, 1, CAPTURE))
     # the simulator re-sent the initial odometry once: one sample, not two
     events.append((log_ns(0.0, 10), '/chaser/odom', odom(0.0, (0, 0, 0), (0, 0, 0))))
     t_end = (N - 1) * DT
@@ -220,6 +222,8 @@ def square_bag(tmp_path):
         events.append((log_ns(t), '/chaser/odom', odom(t, p, v)))
         sign = 1.0 if i % 2 == 0 else -1.0
         events.append((log_ns(t, 100), '/chaser/accel_cmd', accel(t, (sign, 0.0, 0.0))))
+        if 0 < i < len(points) - 1:  # the planner answers every sample
+            events.append(mission_status(t, 'EXECUTING', min(int(t // 1.0), 3), 3, CAPTURE))
     for k in range(1, 101):   # solve 1..100 ms, latency twice that
         t = k * 0.01
         values = {'solve_ms': float(k), 'latency_ms': 2.0 * k, 'iterations': 5,
@@ -407,3 +411,52 @@ def test_flight_metrics_stop_at_complete_and_safety_metrics_do_not():
     assert m['path_length_m'] == pytest.approx(1.0)             # 0 -> 1 m only
     assert m['delta_v_mps'] == pytest.approx(math.sqrt(3.0) * 1.0)  # 2 commands x 0.5 s
     assert m['collisions'] == 1                                  # but every sample is checked
+
+
+def _without(bag_dir: Path, out: Path, drop) -> Path:
+    """A copy of a bag without the messages ``drop(topic, log_ns, msg)`` selects."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    events = []
+    with open(next(bag_dir.glob('*.mcap')), 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, message, _msg in reader.iter_decoded_messages(log_time_order=True):
+            if not drop(channel.topic, message.log_time, _msg):
+                events.append((message.log_time, channel.topic, message.data))
+    with BagWriter(out) as bag:
+        for topic, type_name in TYPES.items():
+            bag.add_topic(topic, type_name)
+        for t_log, topic, data in events:
+            bag.write(topic, data, t_log)
+    return out
+
+
+def test_a_recording_that_lost_its_first_commands_is_incomplete_and_no_success(
+        line_bag, tmp_path, capsys):
+    assert compute_metrics(line_bag)['recording_complete'] is True
+    first_fifth = 0.2 * (N - 1) * DT  # s: the first 20 % of the commands
+    cut = _without(line_bag, tmp_path / 'cut',
+                   lambda topic, _, msg: topic == '/chaser/accel_cmd'
+                   and msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec < first_fifth)
+    m = compute_metrics(cut)
+    assert m['recording_complete'] is False and m['success'] is False
+    assert any(p.startswith('commands start at') for p in m['recording_problems'])
+    assert analyze_main([str(cut), '--out', str(tmp_path / 'out')]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith('recording incomplete: commands start at')
+    saved = json.loads((tmp_path / 'out' / 'metrics.json').read_text())
+    assert saved['recording_complete'] is False and saved['success'] is False
+
+
+def test_a_recording_without_the_latched_world_or_with_a_status_gap_is_incomplete(
+        line_bag, tmp_path):
+    no_world = _without(line_bag, tmp_path / 'no_world',
+                        lambda topic, _, __: topic in ('/debris/targets', '/debris/obstacles'))
+    problems = compute_metrics(no_world)['recording_problems']
+    assert any('/debris/targets' in p for p in problems)
+    assert any('/debris/obstacles' in p for p in problems)
+    hole = _without(line_bag, tmp_path / 'hole',
+                    lambda topic, _, msg: topic == '/mission/status'
+                    and 1.0 < msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec < 3.2)
+    assert any('mission statuses have a' in p
+               for p in compute_metrics(hole)['recording_problems'])

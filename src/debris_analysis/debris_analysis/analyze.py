@@ -132,10 +132,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{PROG}: error: {exc}', file=sys.stderr, flush=True)
         return EXIT_ERROR
     if args.compare is not None:
+        for metrics, label in zip(metrics_list, labels):
+            if metrics['recording_problems']:
+                print(f'recording incomplete ({label}): '
+                      f'{"; ".join(metrics["recording_problems"])}', flush=True)
         print(format_comparison(metrics_list, labels))
         print(f'\nwrote {json_path} and {png_path}')
     else:
         out = png_path.parent
+        problems = metrics_list[0]['recording_problems']
+        if problems:  # first line: the numbers below come from an incomplete recording
+            print(f'recording incomplete: {"; ".join(problems)}', flush=True)
         print(format_table(metrics_list[0]))
         print(f'\nwrote {json_path}, {png_path}, {out / SPEED_ACCEL_FILE}, '
               f'{out / SOLVE_TIME_FILE} and {out / CLEARANCE_FILE}')

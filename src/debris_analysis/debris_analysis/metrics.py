@@ -26,7 +26,17 @@ are the recording's (distinct stamps), command ``k`` being ``a_k`` at ``t_k``.
 | `nmpc_fallbacks` | control steps whose `fallback` names a fallback (not '' / false) |
 | `nmpc_max_slack_m` | max of `max_slack_m` (keep-out constraint violation), m |
 | `legs_planned` | `/planner/path` messages (one per planned leg) |
-| `success` | all targets visited, returned to the dock and zero collisions |
+| `recording_complete` | the world, commands and statuses cover the odometry span (below) |
+| `recording_problems` | what is missing, one line each (empty when complete) |
+| `success` | all targets visited, returned to the dock, zero collisions, complete recording |
+
+A recording is complete (:func:`recording_problems`) when it holds the world (targets and
+obstacles: latched topics, recorded once), when the commands start within
+``LATE_PERIODS`` command periods of the first planned leg's stamp and have no gap longer than
+``GAP_PERIODS`` periods up to the end of the flight, and when the mission statuses start at
+the first odometry sample (within the same tolerance) and have no such gap either. A bag that
+lost messages (a recorder that joined late, stopped early or dropped under load) is reported
+as incomplete, and a mission is never a success from it.
 
 (+) the flight ends at the COMPLETE instant (the graph holds at the dock until it is
 stopped); without a COMPLETE status, at the last odometry sample. Collisions, clearance and
@@ -71,6 +81,9 @@ CURVATURE_MIN_SEGMENT_M = 1e-6   # m, shorter displacements carry no direction
 SPEED_EPS_MPS = 1e-9             # m/s, below this the velocity direction is undefined
 PERCENTILE = 99.0
 NO_FALLBACK = ('', 'false', '0', 'no', 'none')  # `fallback` values meaning the solver was used
+LATE_PERIODS = 3.0   # commands or statuses starting later than this many periods: lost
+GAP_PERIODS = 10.0   # a hole of this many periods in the commands or statuses: lost
+MIN_GAP_S = 1.0      # s, and at least this long (odometry dropouts are not recording losses)
 
 
 def _float(values: Mapping[str, str], key: str) -> float | None:
@@ -168,17 +181,72 @@ def _window(rec: Recording, t_end: float) -> Recording:
         cmd_log_ns=rec.cmd_log_ns[k_cmd])
 
 
+def recording_problems(rec: Recording, t_end: float | None = None) -> list[str]:
+    """What a recording misses against its own odometry span (empty: complete), one line each.
+
+    ``t_end`` (s) ends the checked span (the COMPLETE instant; default the last odometry).
+    """
+    problems = []
+    if len(rec.odom_t) == 0:
+        return ['no odometry']
+    if rec.dock is None:
+        problems.append('no /debris/targets message (the world is missing)')
+    if not rec.obstacles_recorded:
+        problems.append('no /debris/obstacles message (the world is missing)')
+    end = float(rec.odom_t[-1]) if t_end is None else float(t_end)
+    odom_period = float(np.median(np.diff(rec.odom_t))) if len(rec.odom_t) > 1 else 0.0
+    status_t = np.array(sorted({_stamp_value_ns(s.values, 'odom_stamp') or 0
+                                for s in rec.mission}), dtype=float) / NS_PER_S
+    if len(status_t) == 0:
+        problems.append('no /mission/status message')
+    else:
+        problems += _coverage('mission statuses', status_t, float(rec.odom_t[0]), end,
+                              odom_period)
+    planned = [_stamp_value_ns(s.values, 'path_stamp') for s in rec.mission]
+    planned = [p for p in planned if p is not None and p >= 0]
+    if planned:
+        first_leg = min(planned) / NS_PER_S
+        if len(rec.cmd_t) == 0:
+            problems.append(f'no command although a leg was planned at {first_leg:.2f} s')
+        else:
+            period = float(np.median(np.diff(rec.cmd_t))) if len(rec.cmd_t) > 1 else 0.0
+            problems += _coverage('commands', rec.cmd_t, first_leg, end, period)
+    return problems
+
+
+def _coverage(what: str, stamps: np.ndarray, start: float, end: float,
+              period: float) -> list[str]:
+    """Problems of a stream that should cover [start, end] every ``period`` seconds."""
+    out = []
+    late = max(LATE_PERIODS * period, 1e-9)
+    if stamps[0] > start + late:
+        out.append(f'{what} start at {stamps[0]:.2f} s, the span at {start:.2f} s '
+                   f'({stamps[0] - start:.2f} s missing)')
+    inside = stamps[stamps <= end + late]
+    if len(inside) > 1:
+        gaps = np.diff(inside)
+        k = int(np.argmax(gaps))
+        if gaps[k] > max(GAP_PERIODS * period, MIN_GAP_S):
+            out.append(f'{what} have a {gaps[k]:.2f} s gap after {inside[k]:.2f} s')
+    if len(inside) and inside[-1] < end - max(GAP_PERIODS * period, MIN_GAP_S):
+        out.append(f'{what} end at {inside[-1]:.2f} s, the span at {end:.2f} s')
+    return out
+
+
 def compute_metrics(bag_dir: str | os.PathLike, topics: TopicNames | None = None) -> dict:
     """Return the mission metrics of a recording (see the module docstring for definitions)."""
     return metrics_from_recording(load_recording(bag_dir, topics), str(bag_dir))
 
 
-def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
+def metrics_from_recording(rec: Recording, source: str = '<recording>',
+                           check_recording: bool = True) -> dict:
     """Return the mission metrics of a decoded :class:`Recording` (or one filled in memory).
 
     The one implementation behind :func:`compute_metrics`; the headless mission loop
     (``debris_eval.headless``) fills a :class:`Recording` from its arrays and calls this,
-    so the graph and the headless runs are measured by the same code.
+    so the graph and the headless runs are measured by the same code. ``check_recording``
+    False skips :func:`recording_problems` (for a synthetic recording that has no status
+    stream, e.g. the paper's measure of a planned path).
     """
     if len(rec.odom_t) == 0:
         raise ValueError(f'{source}: the recording has no odometry')
@@ -227,10 +295,13 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>') -> dict:
     slack = status_values(rec.nmpc, 'max_slack_m')
     fallbacks = sum(1 for s in rec.nmpc
                     if str(s.values.get('fallback', '')).strip().lower() not in NO_FALLBACK)
+    problems = recording_problems(rec, t_end) if check_recording else []
     success = bool(targets_total > 0 and targets_visited >= targets_total and returned
-                   and collisions == 0)
+                   and collisions == 0 and not problems)
     return {
         'success': success,
+        'recording_complete': not problems,
+        'recording_problems': problems,
         'final_state': final_state,
         'targets_total': int(targets_total),
         'targets_visited': int(targets_visited),

@@ -81,6 +81,8 @@ class Recording:
     """Sphere centres (m, 3)."""
     obstacle_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
     """Sphere radii (m,)."""
+    obstacles_recorded: bool = False
+    """True if an obstacles message was recorded (an empty field is a valid world)."""
     legs: list[np.ndarray] = field(default_factory=list)
     """Every planned leg (k, 3), in the order received."""
     odom_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -164,6 +166,7 @@ def load_recording(bag_dir: str | os.PathLike, topics: TopicNames | None = None)
                     rec.obstacle_centers = np.array(
                         [_xyz(m.pose.position) for m in spheres]).reshape(-1, 3)
                     rec.obstacle_radii = np.array([0.5 * float(m.scale.x) for m in spheres])
+                    rec.obstacles_recorded = True
                 elif topic == topics.path:
                     rec.legs.append(np.array(
                         [_xyz(p.pose.position) for p in msg.poses]).reshape(-1, 3))

@@ -11,6 +11,7 @@ METRICS_FILE = 'metrics.json'  # written next to the bag by analyze and the laun
 
 MISSION_ROWS = (  # (key, label, unit): the table of format_table
     ('success', 'success', ''),
+    ('recording_complete', 'recording complete', ''),
     ('final_state', 'final state', ''),
     ('targets_visited', 'targets visited', ''),
     ('targets_total', 'targets total', ''),

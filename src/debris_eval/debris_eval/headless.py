@@ -437,6 +437,7 @@ def flight_recording(flight: Flight, capture_radius_m: float) -> Recording:
         targets=as_xyz(flight.tour[1:-1]),
         obstacle_centers=as_xyz(flight.world.obstacle_centers),
         obstacle_radii=np.asarray(flight.world.obstacle_radii, dtype=float).copy(),
+        obstacles_recorded=True,
         legs=[as_xyz(p) for p in flight.legs],
         odom_t=flight.t.copy(), odom_p=as_xyz(flight.x[:, :d]),
         odom_v=as_xyz(flight.x[:, d:]),

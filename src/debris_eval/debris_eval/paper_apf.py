@@ -129,7 +129,7 @@ def paper_apf_measure(world: World, params: MissionParams, order: list[int] | No
     n_legs = len(plan.tour) - 1
     rec = _sampled_recording(world, plan.tour, path, dt, reached, n_legs,
                              params.planner.capture_radius_m)
-    metrics = metrics_from_recording(rec, '<paper APF path>')
+    metrics = metrics_from_recording(rec, '<paper APF path>', check_recording=False)
     times = [float(t) for t in plan.plan_time_s[:used]]
     metrics['headless'] = {'state': STATE_COMPLETE if reached == n_legs else STATE_FAILED,
                            'reason': next((r for r in plan.reasons if r), ''),
