@@ -329,9 +329,11 @@ def test_nmpc_checks_a_path_that_arrives_before_the_obstacles():
 
 def test_parameters_are_described_and_a_runtime_change_is_refused():
     nmpc = nmpc_node()
-    result = nmpc.set_parameters([Parameter('v_cruise_mps', value=0.3)])[0]
+    # the NMPC's weights are compiled into its CasADi function: read-only, refused
+    result = nmpc.set_parameters([Parameter('nmpc.w_track', value=2.0)])[0]
     assert not result.successful and 'read-only' in result.reason
-    assert nmpc.params.v_cruise_mps == 0.4  # nothing changed behind the refusal
+    assert nmpc.params.nmpc.w_track == 1.0  # nothing changed behind the refusal
+    assert not nmpc.describe_parameter('v_cruise_mps').read_only  # a live one
     desc = nmpc.describe_parameter('nmpc.a_max')
     assert desc.read_only and 'thruster' in desc.description.lower()
     assert desc.floating_point_range[0].from_value == 0.0
@@ -343,3 +345,24 @@ def test_a_parameter_outside_its_range_is_one_config_error():
     from debris_core.config import ConfigError
     with pytest.raises(ConfigError, match=r'parameter nmpc.a_max: must be in \[0, 1000\]'):
         nmpc_node(**{'nmpc.a_max': -0.2})
+
+
+def test_a_live_parameter_takes_effect_at_the_next_control_step():
+    nmpc = nmpc_node(reference='path')  # path following: the speed profile is visible
+    h = Harness(nmpc)
+    h.give_leg(nmpc)
+    h.send_odom(0.0, [0.0, -1.0, 0.0, 0.0])
+    assert h.spin_until(lambda: len(h.got['cmd']) == 1)
+    assert nmpc.controller.reference.v_cruise == 0.4
+    result = nmpc.set_parameters([Parameter('v_cruise_mps', value=0.15)])[0]
+    assert result.successful, result.reason
+    h.send_odom(0.1, [0.0, -1.0, 0.0, 0.0])
+    assert h.spin_until(lambda: len(h.got['cmd']) == 2)
+    assert nmpc.controller.reference.v_cruise == 0.15  # rebuilt from here with the new law
+    # the same rules as at start: a refused value changes nothing
+    bad = nmpc.set_parameters([Parameter('v_cruise_mps', value=-1.0)])[0]
+    assert not bad.successful and 'v_cruise_mps' in bad.reason
+    bad = nmpc.set_parameters([Parameter('odom_timeout_s', value=0.05)])[0]
+    assert not bad.successful and 'odom_timeout_s' in bad.reason  # not above nmpc.dt
+    assert nmpc.params.v_cruise_mps == 0.15 and nmpc.params.odom_timeout_s == 0.3
+    h.close()

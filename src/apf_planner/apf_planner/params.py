@@ -16,9 +16,9 @@ class PlannerParams:
 
     dim: int = setting(2, choices=SUPPORTED_DIMS)
     """Spatial axes of the world: 2 or 3."""
-    capture_radius_m: float = setting(0.1, range=(0.0, 1.0e6))
+    capture_radius_m: float = setting(0.1, range=(0.0, 1.0e6), dynamic=True)
     """m, a target is visited inside this radius ..."""
-    capture_speed_mps: float = setting(0.05, range=(0.0, 1.0e3))
+    capture_speed_mps: float = setting(0.05, range=(0.0, 1.0e3), dynamic=True)
     """m/s, ... at a speed below this."""
     min_status_subscribers: int = setting(0, range=(0, 1000))
     """The mission starts once this many /mission/status subscribers are matched."""

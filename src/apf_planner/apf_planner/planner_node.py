@@ -24,7 +24,7 @@ from apf_planner.params import PlannerParams
 from debris_core import topics
 from debris_core.geometry import path_length
 from debris_core.ros import contract, convert
-from debris_core.ros.params import declare_config, reject_unknown_parameters
+from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
 from debris_core.supervisor import MissionSupervisor, Observation
 
@@ -38,6 +38,7 @@ class PlannerNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.params = declare_config(self, '', PlannerParams)
         reject_unknown_parameters(self)
+        apply_changes(self, '', lambda: self.params, self._apply_params)
         p = self.params
         self.dim = p.dim
         self.supervisor = MissionSupervisor(ApfLegPlanner(p.apf), p.capture_radius_m,
@@ -56,6 +57,12 @@ class PlannerNode(Node):
         self.create_subscription(Odometry, topics.ODOM_TOPIC, self._on_odom,
                                  contract.odom_qos(p.odometry.odom_reliability))
         self.work_gc = self.create_guard_condition(self._step)
+
+    def _apply_params(self, params: PlannerParams) -> None:
+        """A run-time change of the capture rule or the odometry limits: from the next sample."""
+        self.params = params
+        self.supervisor.capture_radius_m = params.capture_radius_m
+        self.supervisor.capture_speed_mps = params.capture_speed_mps
 
     # -- subscriptions: convert and store ------------------------------------------------
     def _on_targets(self, msg: PoseArray) -> None:

@@ -30,15 +30,15 @@ class SimParams:
     """m, initial position in the world frame (the launcher sets the world's dock)."""
     initial_velocity: tuple[float, ...] = (0.0, 0.0)
     """m/s, initial velocity in the world frame."""
-    lockstep_timeout_s: float = setting(2.0, range=(0.0, 3600.0))
+    lockstep_timeout_s: float = setting(2.0, range=(0.0, 3600.0), dynamic=True)
     """s wall, lockstep: step anyway with the held command if none answered within this."""
-    command_timeout_s: float = setting(0.5, range=(0.0, 3600.0))
+    command_timeout_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
     """s sim, a command older than this is not applied (thrusters off)."""
     min_odom_subscribers: int = setting(1, range=(0, 1000))
     """Lockstep: the clock starts once this many odometry subscribers are matched."""
     min_clock_subscribers: int = setting(0, range=(0, 1000))
     """Lockstep: ... and this many /clock subscribers."""
-    start_resend_period_s: float = setting(0.5, range=(0.0, 3600.0))
+    start_resend_period_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
     """s wall, before the first command the initial odometry is re-sent this often."""
     max_sim_time_s: float = setting(0.0, range=(0.0, 1.0e9))
     """s sim, the simulation stops here (0 = no limit)."""

@@ -29,7 +29,7 @@ from chaser_sim.simulator import ChaserSimulator
 from debris_core import topics
 from debris_core.dynamics import make_model
 from debris_core.ros import contract, convert
-from debris_core.ros.params import declare_config, reject_unknown_parameters
+from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
 from debris_core.units import NS_PER_S
 
@@ -44,6 +44,7 @@ class SimNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.params = declare_config(self, '', SimParams)
         reject_unknown_parameters(self)
+        apply_changes(self, '', lambda: self.params, self._apply_params)
         p = self.params
         self.dim = p.dim
         x0 = np.concatenate([np.asarray(p.initial_position, dtype=float),
@@ -73,6 +74,10 @@ class SimNode(Node):
         self.get_logger().info(
             f'{p.mode} simulation of {p.model} ({p.dim}D), dt {p.dt} s, '
             f'|a_i| <= {p.a_max} m/s^2, start at {list(p.initial_position)}')
+
+    def _apply_params(self, params: SimParams) -> None:
+        """A run-time change of the time-outs: used from the next timer tick on."""
+        self.params = params
 
     # -- subscription: convert and store -------------------------------------------------
     def _on_command(self, msg: AccelStamped) -> None:

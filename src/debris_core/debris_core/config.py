@@ -134,6 +134,17 @@ def _parameters(cls: type, prefix: str, path: tuple[str, ...]) -> Iterator[Param
                         docs.get(field.name, ''), info)
 
 
+def values_of(obj: Any) -> dict[tuple[str, ...], Any]:
+    """The parameter values of a configuration object, keyed by field path (see build)."""
+    out = {}
+    for param in parameters(type(obj)):
+        value = obj
+        for name in param.path:
+            value = getattr(value, name)
+        out[param.path] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
 def build(cls: Type[T], values: Mapping[tuple[str, ...], Any], where: str = '') -> T:
     """Build dataclass ``cls`` from values keyed by field path; ``ConfigError`` naming ``where``.
 

@@ -21,9 +21,9 @@ class OdometryInput:
 
     odom_reliability: str = setting('reliable', choices=ODOM_RELIABILITIES)
     """Odometry subscription: 'reliable' (reliable publishers only) or 'best_effort' (both)."""
-    max_position_m: float = setting(1.0e5, range=(0.0, 1.0e9))
+    max_position_m: float = setting(1.0e5, range=(0.0, 1.0e9), dynamic=True)
     """m, odometry with |position| above this is absurd and rejected (last good one kept)."""
-    max_speed_mps: float = setting(100.0, range=(0.0, 1.0e5))
+    max_speed_mps: float = setting(100.0, range=(0.0, 1.0e5), dynamic=True)
     """m/s, odometry with |velocity| above this is absurd and rejected."""
 
     def __post_init__(self) -> None:

@@ -85,6 +85,7 @@ class LegController:
         self.counters = {'trajectories': 0, 'trajectory_replans': 0,
                          'trajectory_failures': 0}
         self.last_trajectory_error = ''
+        self._stale_reference = False  # rebuild the reference of the current leg from here
         # the input stage: the odometry filtered on the prediction model (None: raw odometry)
         self.estimator = (OdometryFilter(self.solver.model, estimator)
                           if estimator is not None else None)
@@ -142,13 +143,16 @@ class LegController:
             x = self.estimator.update(stamp_ns, x, self.u_prev)
         d, cfg = self.dim, self.config
         new_leg = self.path[0] != self._reference_stamp
-        if new_leg:
-            self.reference = PathReference(self.path[1], self.v_cruise_mps, self.a_ref_mps2)
+        rebuild = new_leg or self._stale_reference
+        if rebuild:  # a new leg, or the same one after a reset or a new time law: from here
+            points = self.path[1] if new_leg else path_remainder(self.path[1], x[:d])
+            self.reference = PathReference(points, self.v_cruise_mps, self.a_ref_mps2)
             self._reference_stamp = self.path[0]
+            self._stale_reference = False
             self.trajectory = None
         u_ref = None
         if self.reference_mode == REFERENCE_FUEL_OPTIMAL:
-            self._update_trajectory(stamp_ns, x, new_leg)
+            self._update_trajectory(stamp_ns, x, rebuild, new_leg)
         if self.trajectory is not None:
             ref_pos, ref_vel, u_ref = self.trajectory.horizon(stamp_ns, cfg.horizon, cfg.dt)
         else:
@@ -160,12 +164,13 @@ class LegController:
         self.last_cmd_stamp_ns = int(stamp_ns)
         return ControlStep(result.u, result)
 
-    def _update_trajectory(self, stamp_ns: int, x: np.ndarray, new_leg: bool) -> None:
-        """Solve the leg's fuel-optimal trajectory when it starts or the error grows."""
+    def _update_trajectory(self, stamp_ns: int, x: np.ndarray, rebuild: bool,
+                           new_leg: bool) -> None:
+        """Solve the leg's fuel-optimal trajectory when it (re)starts or the error grows."""
         d = self.dim
-        if not new_leg and self.trajectory is None:
+        if not rebuild and self.trajectory is None:
             return  # this leg could not be solved: it is flown by path following
-        if not new_leg and (self.trajectory.error_m(stamp_ns, x[:d])
+        if not rebuild and (self.trajectory.error_m(stamp_ns, x[:d])
                             <= self.trajectory_config.replan_error_m):
             return
         seed = path_remainder(self.path[1], x[:d])
@@ -188,10 +193,23 @@ class LegController:
         self.solver.reset()
         self.last_cmd_stamp_ns = None
         self.u_prev = np.zeros(self.dim)
-        self._reference_stamp = None
-        self.trajectory = None
+        self._stale_reference = True
         if self.estimator is not None:
             self.estimator.reset()
+
+    def set_time_law(self, v_cruise_mps: float, a_ref_mps2: float,
+                     trajectory: TrajectoryConfig | None = None) -> None:
+        """New cruise speed and acceleration (and trajectory tuning): from the next step on.
+
+        The current leg's reference (and its fuel-optimal trajectory) is built again from the
+        chaser's state at the next step with the new time law.
+        """
+        changed = (v_cruise_mps, a_ref_mps2) != (self.v_cruise_mps, self.a_ref_mps2)
+        self.v_cruise_mps, self.a_ref_mps2 = float(v_cruise_mps), float(a_ref_mps2)
+        if trajectory is not None:
+            self.trajectory_config = trajectory
+        if changed and self.path is not None:
+            self._stale_reference = True
 
     # -- stale odometry --------------------------------------------------------------------
     def begin_dead_reckoning(self, x: np.ndarray, since_ns: int) -> None:

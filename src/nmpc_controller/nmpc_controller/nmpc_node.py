@@ -47,7 +47,7 @@ from visualization_msgs.msg import MarkerArray
 
 from debris_core import topics
 from debris_core.ros import contract, convert
-from debris_core.ros.params import declare_config, reject_unknown_parameters
+from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.runner import run_node
 from debris_core.status import MissionStatus, NmpcStatus, NO_PATH
 from debris_core.units import NS_PER_S
@@ -67,6 +67,7 @@ class NmpcNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.params = declare_config(self, '', ControllerParams)
         reject_unknown_parameters(self)
+        apply_changes(self, '', lambda: self.params, self._apply_params)
         p = self.params
         self.dim = p.dim
         self.config = p.nmpc
@@ -108,6 +109,13 @@ class NmpcNode(Node):
         self.get_logger().info(
             f'NMPC {self.config.solver}, N = {self.config.horizon}, dt = {self.config.dt} s, '
             f'|a_i| <= {self.config.a_max} m/s^2, K = {self.config.max_obstacles} obstacles')
+
+    def _apply_params(self, params: ControllerParams) -> None:
+        """A run-time change of the live parameters: used from the next control step on."""
+        self.params = params
+        self.controller.set_time_law(params.v_cruise_mps, params.a_ref_mps2, params.trajectory)
+        self.get_logger().info(f'parameters changed: v_cruise_mps {params.v_cruise_mps}, '
+                               f'a_ref_mps2 {params.a_ref_mps2}')
 
     @property
     def path(self) -> tuple[int, np.ndarray] | None:

@@ -24,15 +24,15 @@ class ControllerParams:
     reference: str = setting('fuel_optimal', choices=REFERENCES)
     """fuel_optimal: minimum-fuel trajectory in the leg's homotopy class, tracked in time with
     feed-forward; path: the paper's path following with a trapezoid speed profile."""
-    v_cruise_mps: float = setting(0.4, range=(0.0, 1.0e3))
+    v_cruise_mps: float = setting(0.4, range=(0.0, 1.0e3), dynamic=True)
     """m/s, cruise speed of the speed profile (path); sets each leg's duration (both)."""
-    a_ref_mps2: float = setting(0.08, range=(0.0, 1.0e3))
+    a_ref_mps2: float = setting(0.08, range=(0.0, 1.0e3), dynamic=True)
     """m/s^2, reference acceleration and braking of the speed profile (below nmpc.a_max)."""
     sync_with_planner: bool = True
     """Lockstep: wait for the planner's status answering each odometry sample."""
-    sync_timeout_s: float = setting(1.0, range=(0.0, 3600.0))
+    sync_timeout_s: float = setting(1.0, range=(0.0, 3600.0), dynamic=True)
     """s wall, after this without the planner's answer the last leg is tracked."""
-    odom_timeout_s: float = setting(0.5, range=(0.0, 3600.0))
+    odom_timeout_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
     """s node time, older odometry: brake on dead reckoning, then hold zero thrust."""
     min_cmd_subscribers: int = setting(0, range=(0, 1000))
     """The first command waits until this many command subscribers are matched."""

@@ -45,17 +45,17 @@ class TrajectoryError(ValueError):
 
 @dataclass(frozen=True)
 class TrajectoryConfig:
-    """Tuning of the fuel-optimal reference (the ``trajectory.*`` parameters)."""
+    """Tuning of the fuel-optimal reference (``trajectory.*``; live: used at the next solve)."""
 
-    accel_fraction: float = setting(0.8, range=(0.0, 1.0))
+    accel_fraction: float = setting(0.8, range=(0.0, 1.0), dynamic=True)
     """Share of the thruster bound a_max the reference may use (the rest is for feedback)."""
-    keepout_margin_m: float = setting(0.1, range=(0.0, 1.0e6))
+    keepout_margin_m: float = setting(0.1, range=(0.0, 1.0e6), dynamic=True)
     """m, clearance of the trajectory from every sphere surface (capped by the seed's own)."""
-    obstacle_range_m: float = setting(2.0, range=(0.0, 1.0e9))
+    obstacle_range_m: float = setting(2.0, range=(0.0, 1.0e9), dynamic=True)
     """m, a sphere enters the keep-out of step k when the guess is this close to its surface."""
-    scp_iterations: int = setting(3, range=(1, 50))
+    scp_iterations: int = setting(3, range=(1, 50), dynamic=True)
     """Convex solves at most (each re-linearises the keep-out at the previous solution)."""
-    replan_error_m: float = setting(0.3, range=(0.0, 1.0e6))
+    replan_error_m: float = setting(0.3, range=(0.0, 1.0e6), dynamic=True)
     """m, the trajectory is solved again from the current state beyond this tracking error."""
 
     def __post_init__(self) -> None:

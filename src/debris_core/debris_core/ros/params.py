@@ -9,13 +9,14 @@ rejected by rclpy; errors name the parameter.
 """
 from __future__ import annotations
 
-from typing import Type, TypeVar
+from typing import Callable, Type, TypeVar
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from debris_core.config import build, ConfigError, Parameter, parameters
+from debris_core.config import build, ConfigError, Parameter, parameters, values_of
 
 T = TypeVar('T')
 
@@ -67,6 +68,36 @@ def _override(node: Node, name: str) -> object:
     """The value a parameter file or ``-p`` gave ``name`` (rclpy keeps no public accessor)."""
     override = getattr(node, '_parameter_overrides', {}).get(name)
     return None if override is None else override.value
+
+
+def apply_changes(node: Node, prefix: str, current: Callable[[], T],
+                  apply: Callable[[T], None]) -> None:
+    """Apply run-time changes of the dynamic parameters of ``current()`` through ``apply``.
+
+    ``ros2 param set`` of a dynamic field is checked with the same rules as at start (the
+    dataclass is built again with the new value); a value it refuses is reported back with
+    the one-line reason and nothing changes. Read-only fields are refused by rclpy itself
+    (their descriptors). The new configuration reaches ``apply`` before the next callback of
+    the node's executor, so it takes effect at the node's next step.
+    """
+    cls = type(current())
+    known = {p.name: p for p in parameters(cls, f'{prefix}.' if prefix else '')}
+
+    def on_set(changes) -> SetParametersResult:
+        values = values_of(current())
+        ours = [c for c in changes if c.name in known]
+        if not ours:
+            return SetParametersResult(successful=True)
+        for change in ours:
+            values[known[change.name].path] = change.value
+        try:
+            new = build(cls, values, 'parameter ')
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        apply(new)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
 
 
 def reject_unknown_parameters(node: Node) -> None:
