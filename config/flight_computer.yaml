@@ -50,6 +50,7 @@ nmpc_controller:
       scp_iterations: 3
       replan_error_m: 0.3       # m, solve again from the current state beyond this error
     sync_with_planner: false  # free running: one step per control period of odometry time
+    await_consumers: false    # the commands' consumer is the flight computer, not chaser_sim
     sync_timeout_s: 5.0       # s wall: after this without a planner status, keep the last leg
     odom_reliability: best_effort  # hears best-effort and reliable odometry publishers
     odom_timeout_s: 0.5       # s: older odometry -> brake, then hold zero thrust

@@ -89,7 +89,8 @@ def last_status(h):
 
 
 def test_planner_plans_clear_legs_and_advances_on_capture():
-    planner = PlannerNode()
+    planner = PlannerNode(parameter_overrides=[Parameter('await_consumers', value=False),
+                                               Parameter('await_nodes', value=['harness'])])
     h = Harness(planner)
     h.give_world(planner)
     h.send_odom(0.0, [0.0, 0.0, 0.0, 0.0])
@@ -119,7 +120,8 @@ def test_planner_plans_clear_legs_and_advances_on_capture():
 
 
 def test_planner_reports_a_leg_it_cannot_plan():
-    planner = PlannerNode()
+    planner = PlannerNode(parameter_overrides=[Parameter('await_consumers', value=False),
+                                               Parameter('await_nodes', value=['harness'])])
     h = Harness(planner)
     h.give_world(planner)
     # the chaser starts inside an obstacle's safety margin: no leg can be planned from there
@@ -131,7 +133,7 @@ def test_planner_reports_a_leg_it_cannot_plan():
 
 
 def nmpc_node(**params):
-    base = {'sync_with_planner': False, 'odom_timeout_s': 0.3}
+    base = {'sync_with_planner': False, 'odom_timeout_s': 0.3, 'await_consumers': False}
     base.update(params)
     return NmpcNode(parameter_overrides=[Parameter(k, value=v) for k, v in base.items()])
 

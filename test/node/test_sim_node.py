@@ -48,7 +48,8 @@ def make_sim(**params):
 
 
 def test_lockstep_steps_once_per_answered_command_and_saturates():
-    sim = make_sim(a_max=0.2, min_odom_subscribers=1, initial_position=[1.0, 2.0])
+    sim = make_sim(a_max=0.2, await_consumers=False, await_nodes=['commander'],
+                   initial_position=[1.0, 2.0])
     helper = rclpy.create_node('commander')
     cmd = Commander(helper, (1.0, -0.1))       # x beyond the 0.2 m/s^2 thruster limit
     ex = SingleThreadedExecutor()
@@ -69,7 +70,8 @@ def test_lockstep_steps_once_per_answered_command_and_saturates():
 
 
 def test_nan_command_is_rejected_and_never_reaches_the_state():
-    sim = make_sim(min_odom_subscribers=1, lockstep_timeout_s=0.2, command_timeout_s=0.1)
+    sim = make_sim(await_consumers=False, await_nodes=['commander'], lockstep_timeout_s=0.2,
+                   command_timeout_s=0.1)
     helper = rclpy.create_node('commander')
     commander = Commander(helper, (float('nan'), 0.0))
     ex = SingleThreadedExecutor()

@@ -20,8 +20,10 @@ class PlannerParams:
     """m, a target is visited inside this radius ..."""
     capture_speed_mps: float = setting(0.05, range=(0.0, 1.0e3), dynamic=True)
     """m/s, ... at a speed below this."""
-    min_status_subscribers: int = setting(0, range=(0, 1000))
-    """The mission starts once this many /mission/status subscribers are matched."""
+    await_consumers: bool = True
+    """The mission starts once the status consumer (the NMPC) subscribes, by name ..."""
+    await_nodes: tuple[str, ...] = ()
+    """... and these nodes (e.g. the recorder)."""
     odometry: OdometryInput = setting(default_factory=OdometryInput, flatten=True)
     """Odometry subscription and plausibility limits (top-level parameters)."""
     apf: ApfConfig = setting(default_factory=ApfConfig)

@@ -25,6 +25,7 @@ from debris_core import topics
 from debris_core.geometry import path_length
 from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
+from debris_core.ros.gates import awaited, missing_subscribers
 from debris_core.ros.runner import run_node
 from debris_core.supervisor import MissionSupervisor, Observation
 
@@ -57,6 +58,8 @@ class PlannerNode(Node):
         self.create_subscription(Odometry, topics.ODOM_TOPIC, self._on_odom,
                                  contract.odom_qos(p.odometry.odom_reliability))
         self.work_gc = self.create_guard_condition(self._step)
+        self.status_awaited = awaited(self, topics.MISSION_STATUS_TOPIC, p.await_consumers,
+                                      p.await_nodes)
 
     def _apply_params(self, params: PlannerParams) -> None:
         """A run-time change of the capture rule or the odometry limits: from the next sample."""
@@ -97,9 +100,12 @@ class PlannerNode(Node):
         if self.odom is None:
             return
         stamp_ns, x = self.odom
-        if self.supervisor.state == topics.STATE_WAITING and (
-                self.status_pub.get_subscription_count() < self.params.min_status_subscribers):
-            return  # the status consumers (NMPC, recorder) are not matched yet
+        if self.supervisor.state == topics.STATE_WAITING:
+            missing = missing_subscribers(self, self.status_pub, self.status_awaited)
+            if missing:  # the status consumers (NMPC, recorder) are not there yet
+                self.get_logger().info(f'waiting for {", ".join(missing)} before the first '
+                                       f'status', throttle_duration_sec=5.0)
+                return
         self._report(stamp_ns, self.supervisor.observe(stamp_ns, x))
         status = self.supervisor.status(stamp_ns)
         failed = status.state == topics.STATE_FAILED

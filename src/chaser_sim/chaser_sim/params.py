@@ -34,10 +34,10 @@ class SimParams:
     """s wall, lockstep: step anyway with the held command if none answered within this."""
     command_timeout_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
     """s sim, a command older than this is not applied (thrusters off)."""
-    min_odom_subscribers: int = setting(1, range=(0, 1000))
-    """Lockstep: the clock starts once this many odometry subscribers are matched."""
-    min_clock_subscribers: int = setting(0, range=(0, 1000))
-    """Lockstep: ... and this many /clock subscribers."""
+    await_consumers: bool = True
+    """Lockstep: start once the graph's odometry consumers (planner, NMPC) subscribe, by name."""
+    await_nodes: tuple[str, ...] = ()
+    """Lockstep: ... and these nodes on the odometry (e.g. the recorder)."""
     start_resend_period_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
     """s wall, before the first command the initial odometry is re-sent this often."""
     max_sim_time_s: float = setting(0.0, range=(0.0, 1.0e9))

@@ -5,10 +5,10 @@ Modes:
 * ``lockstep`` (default): simulated time advances by one step ``dt`` only when the command
   answering the current odometry (its ``header.stamp`` equals the odometry stamp) has arrived,
   or when ``lockstep_timeout_s`` of wall time passed without it. Runs go as fast as the graph
-  computes and are repeatable. The clock does not start before ``min_odom_subscribers``
-  subscribers are matched on the odometry topic (``min_clock_subscribers`` on /clock: the
-  recorder among them, so nothing is lost) and the first command has arrived; until
-  then the initial odometry is re-sent every ``start_resend_period_s`` (wall).
+  computes and are repeatable. The clock does not start before the odometry's consumers
+  (planner and NMPC, by name: ``await_consumers``) and the ``await_nodes`` (e.g. the recorder:
+  nothing is lost) subscribe to it and the first command has arrived; until then the
+  initial odometry is re-sent every ``start_resend_period_s`` (wall).
 * ``realtime``: one step per ``dt`` of wall time with the latest command.
 
 A command older than ``command_timeout_s`` of simulated time is not applied (thrusters off).
@@ -30,6 +30,7 @@ from debris_core import topics
 from debris_core.dynamics import make_model
 from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
+from debris_core.ros.gates import awaited, missing_subscribers
 from debris_core.ros.runner import run_node
 from debris_core.units import NS_PER_S
 
@@ -65,6 +66,7 @@ class SimNode(Node):
         self.cmd_sub = self.create_subscription(AccelStamped, topics.ACCEL_CMD_TOPIC,
                                                 self._on_command, contract.STREAM_QOS)
         self.step_gc = self.create_guard_condition(self._on_step_ready)
+        self.odom_awaited = awaited(self, topics.ODOM_TOPIC, p.await_consumers, p.await_nodes)
 
         if p.mode == 'lockstep':
             self.timer = self.create_timer(POLL_PERIOD_S, self._lockstep_watchdog,
@@ -104,9 +106,10 @@ class SimNode(Node):
     def _lockstep_watchdog(self) -> None:
         now = time.monotonic()
         if not self.started:
-            if (self.odom_pub.get_subscription_count() < self.params.min_odom_subscribers
-                    or self.clock_pub.get_subscription_count()
-                    < self.params.min_clock_subscribers):
+            missing = missing_subscribers(self, self.odom_pub, self.odom_awaited)
+            if missing:
+                self.get_logger().info(f'waiting for {", ".join(sorted(set(missing)))} before '
+                                       f'the first odometry', throttle_duration_sec=5.0)
                 return
             if now - self.last_publish_wall >= self.params.start_resend_period_s:
                 self._publish()

@@ -37,16 +37,10 @@ SIM_TIME_NODES = ('debris_queue', 'apf_planner', 'nmpc_controller')
 
 KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], '/**'}
 
-# Subscribers of the odometry the lockstep simulator waits for: planner, NMPC, recorder.
-ODOM_SUBSCRIBERS = 3
-
-# Nothing published before the recorder hears it: /clock (queue, planner, NMPC, recorder),
-# commands (plant, recorder), mission status (NMPC, recorder, this launcher's monitor).
-CLOCK_SUBSCRIBERS = 4
-
-CMD_SUBSCRIBERS = 2
-
-STATUS_SUBSCRIBERS = 3
+# Nothing published before the recorder hears it: the publishers of the graph's streams
+# await it by name (their start gates await the contract's consumers anyway).
+AWAITED_BY_STREAMS = (RECORDER[2],)
+STREAM_PUBLISHERS = ('chaser_sim', 'apf_planner', 'nmpc_controller')
 
 # Topics of the contract a --remap may rename, with the metrics' TopicNames field of each.
 REMAPPABLE = {
@@ -167,10 +161,9 @@ def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: 
         sim = section(SIMULATOR)
         sim['initial_position'] = [float(v) for v in dock]
         sim['initial_velocity'] = [0.0] * dim
-        sim.setdefault('min_odom_subscribers', ODOM_SUBSCRIBERS)
-        sim.setdefault('min_clock_subscribers', CLOCK_SUBSCRIBERS if sim_time else 0)
-    section('nmpc_controller').setdefault('min_cmd_subscribers', CMD_SUBSCRIBERS)
-    section('nmpc_controller').setdefault('min_status_subscribers', 1)  # the recorder
-    section('apf_planner').setdefault('min_status_subscribers', STATUS_SUBSCRIBERS)
+    for name in (n for n in STREAM_PUBLISHERS if simulator or n != SIMULATOR):
+        section(name).setdefault('await_nodes', list(AWAITED_BY_STREAMS))
+    if not simulator:  # the commands go to the flight computer, whose nodes are its own
+        section('nmpc_controller').setdefault('await_consumers', False)
     section('recorder')['output_dir'] = str(bag_dir)
     return params

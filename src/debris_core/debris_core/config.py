@@ -104,6 +104,8 @@ class Parameter:
     """The field's docstring."""
     info: SettingInfo
     """Range, choices, dynamic."""
+    annotation: str = ''
+    """The field's type annotation as written (``tuple[str, ...]``: an array of strings)."""
 
 
 def parameters(cls: type, prefix: str = '') -> Iterator[Parameter]:
@@ -131,7 +133,7 @@ def _parameters(cls: type, prefix: str, path: tuple[str, ...]) -> Iterator[Param
         if isinstance(default, tuple):
             default = list(default)
         yield Parameter(f'{prefix}{field.name}', path + (field.name,), default,
-                        docs.get(field.name, ''), info)
+                        docs.get(field.name, ''), info, str(field.type))
 
 
 def values_of(obj: Any) -> dict[tuple[str, ...], Any]:

@@ -29,6 +29,17 @@ TOPIC_TYPES = {
     CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
 }
 
+# The nodes of the graph that consume each stream (node names, relative to the namespace the
+# graph runs in). A publisher's start gate waits for these by name (await_consumers) before it
+# publishes its first sample, so nothing is lost and no count has to be configured.
+CONSUMERS = {
+    ODOM_TOPIC: ('apf_planner', 'nmpc_controller'),
+    MISSION_STATUS_TOPIC: ('nmpc_controller',),
+    ACCEL_CMD_TOPIC: ('chaser_sim',),
+    NMPC_STATUS_TOPIC: (),
+    CLOCK_TOPIC: (),
+}
+
 # Names of the DiagnosticStatus entries (diagnostic_msgs/DiagnosticStatus.name).
 MISSION_STATUS_NAME = 'mission'                 # on /mission/status
 NMPC_STATUS_NAME = 'nmpc'                       # on /nmpc/status

@@ -48,6 +48,7 @@ from visualization_msgs.msg import MarkerArray
 from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
+from debris_core.ros.gates import awaited, missing_subscribers
 from debris_core.ros.runner import run_node
 from debris_core.status import MissionStatus, NmpcStatus, NO_PATH
 from debris_core.units import NS_PER_S
@@ -101,6 +102,10 @@ class NmpcNode(Node):
         self.create_subscription(DiagnosticArray, topics.MISSION_STATUS_TOPIC,
                                  self._on_mission_status, contract.LATCHED_QOS)
         self.work_gc = self.create_guard_condition(self._control_step)
+        self.cmd_awaited = awaited(self, topics.ACCEL_CMD_TOPIC, p.await_consumers,
+                                   p.await_nodes)
+        self.status_awaited = awaited(self, topics.NMPC_STATUS_TOPIC, p.await_consumers,
+                                      p.await_nodes)
         self.sync_timer = self.create_timer(self.config.dt, self._sync_watchdog,
                                             clock=self.wall)
         self.stale_timer = self.create_timer(self.config.dt, self._stale_watchdog)
@@ -236,18 +241,17 @@ class NmpcNode(Node):
             convert.time_msg_ns(stamp_ns)))
 
     def _consumers_ready(self) -> bool:
-        """Before the first command: are the command and status consumers matched?"""
-        p = self.params
-        if self.controller.last_cmd_stamp_ns is not None or (
-                self.cmd_pub.get_subscription_count() >= p.min_cmd_subscribers
-                and self.status_pub.get_subscription_count() >= p.min_status_subscribers):
+        """Before the first command: are the command and status consumers there?"""
+        if self.controller.last_cmd_stamp_ns is not None:
             return True
-        self.get_logger().info(
-            f'waiting for the command consumers: {self.cmd_pub.get_subscription_count()} '
-            f'of {p.min_cmd_subscribers} matched on {self.cmd_pub.topic_name}, '
-            f'{self.status_pub.get_subscription_count()} of '
-            f'{p.min_status_subscribers} on {self.status_pub.topic_name}',
-            throttle_duration_sec=2.0)
+        missing = (missing_subscribers(self, self.cmd_pub, self.cmd_awaited)
+                   + missing_subscribers(self, self.status_pub, self.status_awaited))
+        if not missing:
+            return True
+        self.get_logger().info(f'waiting for the command consumers: '
+                               f'{", ".join(sorted(set(missing)))} on '
+                               f'{self.cmd_pub.topic_name} / {self.status_pub.topic_name}',
+                               throttle_duration_sec=2.0)
         return False
 
     def _count(self, step: ControlStep) -> None:

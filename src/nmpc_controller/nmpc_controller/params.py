@@ -34,10 +34,11 @@ class ControllerParams:
     """s wall, after this without the planner's answer the last leg is tracked."""
     odom_timeout_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
     """s node time, older odometry: brake on dead reckoning, then hold zero thrust."""
-    min_cmd_subscribers: int = setting(0, range=(0, 1000))
-    """The first command waits until this many command subscribers are matched."""
-    min_status_subscribers: int = setting(0, range=(0, 1000))
-    """... and this many /nmpc/status subscribers."""
+    await_consumers: bool = True
+    """The first command waits until the command consumer (the simulator) subscribes, by name
+    (false with a flight computer, whose node names are its own) ..."""
+    await_nodes: tuple[str, ...] = ()
+    """... and these nodes on the commands and /nmpc/status (e.g. the recorder)."""
     odometry: OdometryInput = setting(default_factory=OdometryInput, flatten=True)
     """Odometry subscription and plausibility limits (top-level parameters)."""
     estimator: str = setting('kalman', choices=ESTIMATORS)

@@ -15,10 +15,14 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RosParameter
 
 from debris_core.config import build, ConfigError, Parameter, parameters, values_of
 
 T = TypeVar('T')
+_EMPTY_ARRAY_TYPES = {'tuple[str, ...]': RosParameter.Type.STRING_ARRAY,
+                      'tuple[float, ...]': RosParameter.Type.DOUBLE_ARRAY,
+                      'tuple[int, ...]': RosParameter.Type.INTEGER_ARRAY}
 
 
 def descriptor(param: Parameter) -> ParameterDescriptor:
@@ -50,8 +54,13 @@ def declare_config(node: Node, prefix: str, cls: Type[T]) -> T:
     """
     values = {}
     for param in parameters(cls, f'{prefix}.' if prefix else ''):
+        # an empty array default has no ROS type of its own: the annotation gives it
+        default = (_EMPTY_ARRAY_TYPES.get(param.annotation, RosParameter.Type.STRING_ARRAY)
+                   if param.default == [] else param.default)
         try:
-            value = node.declare_parameter(param.name, param.default, descriptor(param)).value
+            value = node.declare_parameter(param.name, default, descriptor(param)).value
+            if value is None:  # an array declared by its type, not overridden
+                value = param.default
         except InvalidParameterValueException:  # outside the descriptor's range
             low, high = param.info.range
             raise ConfigError(f'parameter {param.name}: must be in [{low:g}, {high:g}], got '
