@@ -22,6 +22,7 @@ from visualization_msgs.msg import MarkerArray
 from apf_planner.leg_planner import ApfLegPlanner
 from apf_planner.params import PlannerParams
 from debris_core import topics
+from debris_core.topics import relative
 from debris_core.geometry import path_length
 from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
@@ -48,14 +49,15 @@ class PlannerNode(Node):
         self.odom: tuple[int, np.ndarray] | None = None   # (stamp ns, state [p, v])
         self.rejected_odom = 0
 
-        self.path_pub = self.create_publisher(Path, topics.PATH_TOPIC, contract.LATCHED_QOS)
-        self.status_pub = self.create_publisher(DiagnosticArray, topics.MISSION_STATUS_TOPIC,
-                                                contract.LATCHED_QOS)
-        self.create_subscription(PoseArray, topics.TARGETS_TOPIC, self._on_targets,
+        self.path_pub = self.create_publisher(Path, relative(topics.PATH_TOPIC),
+                                              contract.LATCHED_QOS)
+        self.status_pub = self.create_publisher(
+            DiagnosticArray, relative(topics.MISSION_STATUS_TOPIC), contract.LATCHED_QOS)
+        self.create_subscription(PoseArray, relative(topics.TARGETS_TOPIC), self._on_targets,
                                  contract.LATCHED_QOS)
-        self.create_subscription(MarkerArray, topics.OBSTACLES_TOPIC, self._on_obstacles,
-                                 contract.LATCHED_QOS)
-        self.create_subscription(Odometry, topics.ODOM_TOPIC, self._on_odom,
+        self.create_subscription(MarkerArray, relative(topics.OBSTACLES_TOPIC),
+                                 self._on_obstacles, contract.LATCHED_QOS)
+        self.create_subscription(Odometry, relative(topics.ODOM_TOPIC), self._on_odom,
                                  contract.odom_qos(p.odometry.odom_reliability))
         self.work_gc = self.create_guard_condition(self._step)
         self.status_awaited = awaited(self, topics.MISSION_STATUS_TOPIC, p.await_consumers,

@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from chaser_sim.params import SimParams
 from chaser_sim.simulator import ChaserSimulator
 from debris_core import topics
+from debris_core.topics import relative
 from debris_core.dynamics import make_model
 from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
@@ -61,9 +62,10 @@ class SimNode(Node):
         self.rejected = 0
         self.last_publish_wall = 0.0
 
-        self.odom_pub = self.create_publisher(Odometry, topics.ODOM_TOPIC, contract.STREAM_QOS)
+        self.odom_pub = self.create_publisher(Odometry, relative(topics.ODOM_TOPIC),
+                                              contract.STREAM_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK_TOPIC, contract.CLOCK_QOS)
-        self.cmd_sub = self.create_subscription(AccelStamped, topics.ACCEL_CMD_TOPIC,
+        self.cmd_sub = self.create_subscription(AccelStamped, relative(topics.ACCEL_CMD_TOPIC),
                                                 self._on_command, contract.STREAM_QOS)
         self.step_gc = self.create_guard_condition(self._on_step_ready)
         self.odom_awaited = awaited(self, topics.ODOM_TOPIC, p.await_consumers, p.await_nodes)

@@ -1,6 +1,10 @@
 """The topic contract of the mission graph without ROS: names, types, status names and states.
 
 Every name is a default that users remap (``--ros-args -r /chaser/odom:=/fc/nav/odom``). The
+names below are the contract in the root namespace; the nodes use them relative to their
+namespace (:func:`relative`), so ``-r __ns:=/c1`` moves a whole graph under ``/c1`` (two
+chasers share a domain) while ``/clock`` and ``/diagnostics`` stay global as ROS has them
+(a namespaced run remaps ``/clock`` onto its own: see the launcher). The
 QoS profiles of the contract are ROS objects and live in :mod:`debris_core.ros.contract`; the
 ``/mission/status`` and ``/nmpc/status`` key-values are :mod:`debris_core.status`.
 """
@@ -15,6 +19,21 @@ MISSION_STATUS_TOPIC = '/mission/status'  # diagnostic_msgs/DiagnosticArray, sta
 NMPC_STATUS_TOPIC = '/nmpc/status'     # diagnostic_msgs/DiagnosticArray, one per control step
 DIAGNOSTICS_TOPIC = '/diagnostics'     # diagnostic_msgs/DiagnosticArray, ROS convention, 1 Hz
 CLOCK_TOPIC = '/clock'                 # rosgraph_msgs/Clock
+
+GLOBAL_TOPICS = (CLOCK_TOPIC, DIAGNOSTICS_TOPIC)  # absolute in every node (ROS conventions)
+
+
+def relative(name: str) -> str:
+    """``name`` as a node creates it: relative to the node's namespace, but the global ones."""
+    return name if name in GLOBAL_TOPICS else name.lstrip('/')
+
+
+def in_namespace(name: str, namespace: str) -> str:
+    """The absolute name of contract topic ``name`` for a graph in ``namespace``."""
+    if name in GLOBAL_TOPICS or namespace in ('', '/'):
+        return name
+    return namespace.rstrip('/') + name
+
 
 # The message type of every topic of the graph (the recorder's defaults, the replay's
 # controller outputs), as rosbag2 names them.

@@ -18,6 +18,7 @@ from geometry_msgs.msg import PoseArray
 from visualization_msgs.msg import MarkerArray
 
 from debris_core import topics
+from debris_core.topics import relative
 from debris_core.config import ConfigError
 from debris_core.ros import contract, convert
 from debris_core.ros.params import declare_config, reject_unknown_parameters
@@ -51,9 +52,9 @@ class QueueNode(Node):
         self.order = order
         tour = np.vstack([self.world.dock, self.world.targets[order], self.world.dock])
 
-        self.targets_pub = self.create_publisher(PoseArray, topics.TARGETS_TOPIC,
+        self.targets_pub = self.create_publisher(PoseArray, relative(topics.TARGETS_TOPIC),
                                                  contract.LATCHED_QOS)
-        self.obstacles_pub = self.create_publisher(MarkerArray, topics.OBSTACLES_TOPIC,
+        self.obstacles_pub = self.create_publisher(MarkerArray, relative(topics.OBSTACLES_TOPIC),
                                                    contract.LATCHED_QOS)
         stamp = self.get_clock().now().to_msg()
         self.targets_msg = convert.pose_array_msg(tour, stamp, self.world.frame_id)

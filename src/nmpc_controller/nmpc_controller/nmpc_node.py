@@ -46,6 +46,7 @@ from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
 from debris_core import topics
+from debris_core.topics import relative
 from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.gates import awaited, missing_subscribers
@@ -88,18 +89,19 @@ class NmpcNode(Node):
                          'rejected_paths': 0, 'time_resets': 0, 'stale_periods': 0,
                          'sync_timeouts': 0, 'rejected_status': 0}
 
-        self.cmd_pub = self.create_publisher(AccelStamped, topics.ACCEL_CMD_TOPIC,
+        self.cmd_pub = self.create_publisher(AccelStamped, relative(topics.ACCEL_CMD_TOPIC),
                                              contract.STREAM_QOS)
-        self.status_pub = self.create_publisher(DiagnosticArray, topics.NMPC_STATUS_TOPIC,
-                                                contract.STREAM_QOS)
+        self.status_pub = self.create_publisher(
+            DiagnosticArray, relative(topics.NMPC_STATUS_TOPIC), contract.STREAM_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS_TOPIC,
                                               contract.STREAM_QOS)
-        self.create_subscription(Odometry, topics.ODOM_TOPIC, self._on_odom,
+        self.create_subscription(Odometry, relative(topics.ODOM_TOPIC), self._on_odom,
                                  contract.odom_qos(p.odometry.odom_reliability))
-        self.create_subscription(Path, topics.PATH_TOPIC, self._on_path, contract.LATCHED_QOS)
-        self.create_subscription(MarkerArray, topics.OBSTACLES_TOPIC, self._on_obstacles,
+        self.create_subscription(Path, relative(topics.PATH_TOPIC), self._on_path,
                                  contract.LATCHED_QOS)
-        self.create_subscription(DiagnosticArray, topics.MISSION_STATUS_TOPIC,
+        self.create_subscription(MarkerArray, relative(topics.OBSTACLES_TOPIC), self._on_obstacles,
+                                 contract.LATCHED_QOS)
+        self.create_subscription(DiagnosticArray, relative(topics.MISSION_STATUS_TOPIC),
                                  self._on_mission_status, contract.LATCHED_QOS)
         self.work_gc = self.create_guard_condition(self._control_step)
         self.cmd_awaited = awaited(self, topics.ACCEL_CMD_TOPIC, p.await_consumers,
