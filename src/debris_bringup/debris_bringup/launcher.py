@@ -53,9 +53,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from debris_analysis.recording import TopicNames
 from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
-from debris_bringup.params import (check_mode_params, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK,
-                                   graph_nodes, load_params, mission_params, parse_remaps,
-                                   RECORDER, SIMULATOR, topic_names, UserError)
+from debris_bringup.params import (check_mode_params, check_namespace, EXIT_BAD_INPUT,
+                                   EXIT_FAILED, EXIT_OK, graph_nodes, load_params,
+                                   mission_params, namespaced, parse_remaps, RECORDER,
+                                   SIMULATOR, topic_names, UserError)
 from debris_bringup.processes import Graph
 from debris_core import topics
 from debris_core.ros import contract
@@ -70,8 +71,10 @@ CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present
 class StatusMonitor(Node):
     """Follows /mission/status for the launcher (the launcher's own small node)."""
 
-    def __init__(self, status_topic: str = topics.MISSION_STATUS_TOPIC) -> None:
+    def __init__(self, status_topic: str = topics.MISSION_STATUS_TOPIC,
+                 clock_topic: str = topics.CLOCK_TOPIC) -> None:
         super().__init__('mission_launcher')
+        self.clock_topic = clock_topic
         self.values: dict[str, str] | None = None
         self.message = ''
         self.create_subscription(DiagnosticArray, status_topic, self._on_status,
@@ -79,7 +82,7 @@ class StatusMonitor(Node):
 
     def clock_publishers(self) -> int:
         """Return the number of /clock publishers in the graph."""
-        return len(self.get_publishers_info_by_topic(topics.CLOCK_TOPIC))
+        return len(self.get_publishers_info_by_topic(self.clock_topic))
 
     def _on_status(self, msg: DiagnosticArray) -> None:
         values = diagnostic_values(msg, 'mission')
@@ -92,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
     """Fly one mission; return the exit status."""
     simulator = not args.no_sim
     remaps = parse_remaps(args.remap)
+    namespace = check_namespace(args.namespace)
     world_file = Path(args.world)
     world = load_world(world_file)
     user_params = load_params(Path(args.params))
@@ -109,16 +113,18 @@ def run(args: argparse.Namespace) -> int:
     logs = run_dir / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     params_file = run_dir / 'params.yaml'
-    params_file.write_text(yaml.safe_dump(params, sort_keys=True), encoding='utf-8')
+    params_file.write_text(yaml.safe_dump(namespaced(params, namespace), sort_keys=True),
+                           encoding='utf-8')
     commands_file = run_dir / 'commands.txt'
     commands_file.write_text('', encoding='utf-8')
     mode = 'simulator' if simulator else 'flight computer (no simulator)'
     print(f'run folder: {run_dir} ({mode}, nodes on {args.clock} time)', flush=True)
 
     rclpy.init(args=[])  # not sys.argv: rcl would take --remap's FROM:=TO for itself
-    monitor = StatusMonitor(remaps.get(topics.MISSION_STATUS_TOPIC,
-                                       topics.MISSION_STATUS_TOPIC))
-    graph = Graph(logs, params_file, remaps, commands_file)
+    names = topic_names(remaps, namespace)
+    monitor = StatusMonitor(names.mission_status, topics.in_namespace(topics.CLOCK_TOPIC,
+                                                                      namespace))
+    graph = Graph(logs, params_file, remaps, commands_file, namespace)
     outcome = 'timeout'
     t0 = time.monotonic()
     try:
@@ -139,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     plant = params.get(SIMULATOR, {}).get('ros__parameters', {})
     a_max = plant.get('a_max', params.get('nmpc_controller', {}).get('ros__parameters', {})
                       .get('nmpc', {}).get('a_max'))
-    return report(run_dir, bag_dir, graph, topic_names(remaps), plot=not args.no_plot,
+    return report(run_dir, bag_dir, graph, names, plot=not args.no_plot,
                   a_max=a_max)
 
 
@@ -244,6 +250,9 @@ def main(argv: list[str] | None = None) -> int:
                        help='nodes on /clock time (default with the simulator)')
     clock.add_argument('--wall-time', dest='clock', action='store_const', const='wall',
                        help='nodes on the system clock, no /clock (default with --no-sim)')
+    parser.add_argument('--namespace', default='/',
+                        help='run the whole graph under this namespace (e.g. /c1): its '
+                             'topics, nodes, /clock and recording; two chasers share a domain')
     parser.add_argument('--respawn', action='append', default=[], metavar='NODE',
                         help='restart this graph node if its process dies (repeatable)')
     parser.add_argument('--no-plot', dest='no_plot', action='store_true',

@@ -18,6 +18,7 @@ from debris_analysis.recording import TopicNames
 from debris_core.config import ConfigError
 from debris_core import topics
 from debris_core.ros.remap import parse_remap_rule
+from rclpy.validate_namespace import validate_namespace
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -108,11 +109,64 @@ def parse_remaps(rules: list[str]) -> dict[str, str]:
     return remaps
 
 
-def topic_names(remaps: dict[str, str]) -> TopicNames:
-    """Return the names the recording holds the contract's topics under, after remapping."""
-    fields = {field: remaps[topic] for topic, field in REMAPPABLE.items()
-              if field is not None and topic in remaps}
+def topic_names(remaps: dict[str, str], namespace: str = '/') -> TopicNames:
+    """Return the names the recording holds the contract's topics under, after remapping.
+
+    In a ``namespace`` the contract's names are under it; a remapping target is taken as the
+    user gave it (absolute), or in the namespace if relative.
+    """
+    fields = {}
+    for topic, field in REMAPPABLE.items():
+        if field is None:
+            continue
+        name = remaps.get(topic, topic)
+        fields[field] = (name if name.startswith('/') and topic in remaps
+                         else topics.in_namespace('/' + name.lstrip('/'), namespace))
     return TopicNames(**fields)
+
+
+def check_namespace(namespace: str) -> str:
+    """The run's namespace: '/' or an absolute ROS namespace (one-line UserError if not)."""
+    try:
+        validate_namespace(namespace)
+    except Exception as exc:  # rclpy's InvalidNamespaceException (multi-line)
+        raise UserError(f'--namespace {namespace!r}: '
+                        f'{str(exc).splitlines()[0]}') from None
+    return namespace.rstrip('/') or '/'
+
+
+def node_arguments(namespace: str, remaps: dict[str, str], remap: bool = True) -> list[str]:
+    """The ``--ros-args`` rules of one graph node: namespace, /clock in it, the remappings.
+
+    A remapping's FROM is given relative (the nodes create the contract's topics relative to
+    their namespace), so one rule serves the root and any namespace.
+    """
+    args = []
+    if namespace != '/':
+        args += ['-r', f'__ns:={namespace}']
+        if remap:  # the graph's nodes: their /clock is the run's
+            args += ['-r', f'{topics.CLOCK_TOPIC}:={namespace}{topics.CLOCK_TOPIC}']
+    if remap:
+        for source, target in remaps.items():
+            args += ['-r', f'{topics.relative(source)}:={target}']
+    return args
+
+
+def namespaced(params: dict, namespace: str) -> dict:
+    """The parameter file of a run in ``namespace``: sections keyed by the full node names.
+
+    The recorder then records the run's own topics (the contract's under the namespace) and
+    discovers nothing else (another graph on the domain is not its business).
+    """
+    if namespace == '/':
+        return params
+    out = {f'{namespace}/{name}': body for name, body in params.items()}
+    recorder = out.setdefault(f'{namespace}/{RECORDER[2]}', {}).setdefault(
+        'ros__parameters', {})
+    recorder.setdefault('topics', [f'{namespace}{name}:{kind}'
+                                   for name, kind in topics.TOPIC_TYPES.items()])
+    recorder.setdefault('discover_all_topics', False)
+    return out
 
 
 def graph_nodes(simulator: bool) -> tuple[tuple[str, str, str], ...]:

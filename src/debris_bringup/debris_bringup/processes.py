@@ -10,7 +10,7 @@ import time
 
 from ament_index_python.packages import get_package_prefix, PackageNotFoundError
 
-from debris_bringup.params import NODE_ENV, UserError
+from debris_bringup.params import node_arguments, NODE_ENV, UserError
 
 STOP_GRACE_S = 10.0  # s, wall: SIGINT, then SIGKILL after this
 
@@ -32,10 +32,11 @@ class Graph:
     """The child processes of one run."""
 
     def __init__(self, logs: Path, params_file: Path, remaps: dict[str, str] | None = None,
-                 commands_file: Path | None = None) -> None:
+                 commands_file: Path | None = None, namespace: str = '/') -> None:
         self.logs = logs
         self.params_file = params_file
         self.remaps = dict(remaps or {})
+        self.namespace = namespace
         self.commands_file = commands_file
         self.procs: dict[str, subprocess.Popen] = {}
         self.commands: dict[str, list[str]] = {}
@@ -43,12 +44,9 @@ class Graph:
 
     def command(self, package: str, exe: str, remap: bool = True) -> list[str]:
         """Return the command line of one node: parameter file, then the remapping rules."""
-        cmd = [str(executable(package, exe)), '--ros-args', '--params-file',
-               str(self.params_file)]
-        if remap:
-            for source, target in self.remaps.items():
-                cmd += ['-r', f'{source}:={target}']
-        return cmd
+        return ([str(executable(package, exe)), '--ros-args', '--params-file',
+                 str(self.params_file)]
+                + node_arguments(self.namespace, self.remaps, remap))
 
     def start(self, package: str, exe: str, name: str, remap: bool = True) -> None:
         """Start one node process with the run's parameter file (and remapping rules)."""
