@@ -19,6 +19,9 @@
   <exec_depend>apf_planner</exec_depend>
   <exec_depend>nmpc_controller</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- launch/mission.launch.py (ros2 launch on a stock Jazzy install; not on PyPI) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

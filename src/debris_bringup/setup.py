@@ -20,6 +20,7 @@ setup(
         # the repository's top-level config/ (parameter and world files), resolved at run time
         # through the ament index: get_package_share_directory('debris_bringup') / 'config'
         ('share/' + PACKAGE_NAME + '/config', CONFIG_FILES),
+        ('share/' + PACKAGE_NAME + '/launch', ['launch/mission.launch.py']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

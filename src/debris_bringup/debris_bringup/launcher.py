@@ -53,16 +53,14 @@ from diagnostic_msgs.msg import DiagnosticArray
 from debris_analysis.recording import TopicNames
 from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
-from debris_bringup.params import (check_mode_params, check_namespace, EXIT_BAD_INPUT,
-                                   EXIT_FAILED, EXIT_OK, graph_nodes, load_params,
-                                   mission_params, namespaced, parse_remaps, RECORDER,
-                                   SIMULATOR, topic_names, UserError)
+from debris_bringup.params import (check_mode_params, check_namespace, describe_graph,
+                                   EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, load_params,
+                                   parse_remaps, RECORDER, SIMULATOR, topic_names, UserError)
 from debris_bringup.processes import Graph
 from debris_core import topics
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
 from debris_core.config import ConfigError
-from debris_core.world import load_world
 
 MAX_RESPAWNS = 3     # restarts of one --respawn process per run
 CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present) in FC runs
@@ -96,25 +94,23 @@ def run(args: argparse.Namespace) -> int:
     simulator = not args.no_sim
     remaps = parse_remaps(args.remap)
     namespace = check_namespace(args.namespace)
-    world_file = Path(args.world)
-    world = load_world(world_file)
     user_params = load_params(Path(args.params))
     check_mode_params(Path(args.params), user_params, simulator)
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S-%f')
     run_dir = Path(args.out) / stamp if args.out_is_parent else Path(args.out)
     bag_dir = run_dir / 'bag'
-    params = mission_params(user_params, world_file, world.dim, list(world.dock), bag_dir,
-                            simulator=simulator, sim_time=args.clock == 'sim')
-    nodes = graph_nodes(simulator)
+    params_file = run_dir / 'params.yaml'
+    params, specs = describe_graph(Path(args.world), user_params, params_file, bag_dir,
+                                   simulator=simulator, sim_time=args.clock == 'sim',
+                                   namespace=namespace, remaps=remaps)
+    nodes = [s.name for s in specs if s.name != RECORDER[2]]
     for name in args.respawn:
-        if name not in {n for _, _, n in nodes}:
+        if name not in nodes:
             raise UserError(f'--respawn {name}: not a node of this run (nodes: '
-                            f'{", ".join(n for _, _, n in nodes)})')
+                            f'{", ".join(nodes)})')
     logs = run_dir / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
-    params_file = run_dir / 'params.yaml'
-    params_file.write_text(yaml.safe_dump(namespaced(params, namespace), sort_keys=True),
-                           encoding='utf-8')
+    params_file.write_text(yaml.safe_dump(params, sort_keys=True), encoding='utf-8')
     commands_file = run_dir / 'commands.txt'
     commands_file.write_text('', encoding='utf-8')
     mode = 'simulator' if simulator else 'flight computer (no simulator)'
@@ -124,27 +120,27 @@ def run(args: argparse.Namespace) -> int:
     names = topic_names(remaps, namespace)
     monitor = StatusMonitor(names.mission_status, topics.in_namespace(topics.CLOCK_TOPIC,
                                                                       namespace))
-    graph = Graph(logs, params_file, remaps, commands_file, namespace)
+    graph = Graph(logs, commands_file)
     outcome = 'timeout'
     t0 = time.monotonic()
     try:
-        graph.start(*RECORDER, remap=False)  # records the real (remapped) names
-        for spec in nodes:
-            graph.start(*spec)
+        for spec in specs:  # the recorder first: it records the real (remapped) names
+            graph.start(spec)
         outcome = supervise(args, graph, monitor, simulator, t0 + args.timeout)
     finally:
         # The recorder first: the graph keeps the vehicle under control (the NMPC holds it on
         # the last goal) and every latched writer stays alive while the recorder drains, so
         # the bag ends with the state the launcher saw.
         graph.stop([RECORDER[2]])
-        graph.stop([n for _, _, n in nodes])
+        graph.stop(nodes)
         monitor.destroy_node()
         rclpy.try_shutdown()
     wall = time.monotonic() - t0
     print(f'mission outcome: {outcome} ({wall:.1f} s wall)', flush=True)
-    plant = params.get(SIMULATOR, {}).get('ros__parameters', {})
-    a_max = plant.get('a_max', params.get('nmpc_controller', {}).get('ros__parameters', {})
-                      .get('nmpc', {}).get('a_max'))
+    prefix = '' if namespace == '/' else f'{namespace}/'
+    plant = params.get(prefix + SIMULATOR, {}).get('ros__parameters', {})
+    controller = params.get(prefix + 'nmpc_controller', {}).get('ros__parameters', {})
+    a_max = plant.get('a_max', controller.get('nmpc', {}).get('a_max'))
     return report(run_dir, bag_dir, graph, names, plot=not args.no_plot,
                   a_max=a_max)
 

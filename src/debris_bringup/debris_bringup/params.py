@@ -9,6 +9,7 @@ of every node.
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 import os
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from debris_analysis.recording import TopicNames
 from debris_core.config import ConfigError
 from debris_core import topics
 from debris_core.ros.remap import parse_remap_rule
+from debris_core.world import load_world
 from rclpy.validate_namespace import validate_namespace
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -57,7 +59,8 @@ REMAPPABLE = {
 
 # One BLAS/OpenMP thread per node: the NMPC's small dense algebra only loses to thread
 # wake-ups on a loaded 2-core machine (p99 solve 5.2 ms with threads, 0.70 ms without).
-NODE_ENV = dict(os.environ, OMP_NUM_THREADS='1', OPENBLAS_NUM_THREADS='1')
+NODE_ENV_VARS = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1'}
+NODE_ENV = dict(os.environ, **NODE_ENV_VARS)
 
 
 class UserError(ConfigError):
@@ -221,3 +224,52 @@ def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: 
         section('nmpc_controller').setdefault('await_consumers', False)
     section('recorder')['output_dir'] = str(bag_dir)
     return params
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One process of the graph, as ``ros2 run`` (or a launch file's ``Node``) starts it."""
+
+    package: str
+    """The ament package."""
+    executable: str
+    """Its executable."""
+    name: str
+    """The node's name (its parameter-file section, in the run's namespace)."""
+    ros_arguments: tuple[str, ...]
+    """What follows ``--ros-args``: the parameter file and the remapping rules."""
+    env: tuple[tuple[str, str], ...] = tuple(NODE_ENV_VARS.items())
+    """Environment variables set for the process (one BLAS thread)."""
+
+
+def describe_graph(world_file: Path, user: dict, params_file: Path, bag_dir: Path, *,
+                   simulator: bool = True, sim_time: bool = True, namespace: str = '/',
+                   remaps: dict[str, str] | None = None,
+                   record: bool = True) -> tuple[dict, list[NodeSpec]]:
+    """The graph of one run: its parameter file's content and its nodes in start order.
+
+    The one description the launcher starts and ``launch/mission.launch.py`` adapts: the
+    world file (validated) gives the dimension and the dock, the mode the simulator and the
+    clock, ``namespace`` and ``remaps`` the rules of every node, ``record`` the recorder
+    (started first, awaited by the streams' publishers). ``params_file`` is where the caller
+    writes the returned content.
+    """
+    world = load_world(world_file)
+    params = mission_params(user, Path(world_file), world.dim, list(world.dock), bag_dir,
+                            simulator=simulator, sim_time=sim_time)
+    if not record:
+        params.pop(RECORDER[2], None)
+        for name in STREAM_PUBLISHERS:
+            body = params.get(name, {}).get('ros__parameters', {})
+            if body.get('await_nodes') == list(AWAITED_BY_STREAMS):
+                body.pop('await_nodes')
+    remaps = dict(remaps or {})
+    common = ('--params-file', str(params_file))
+    specs = []
+    if record:
+        specs.append(NodeSpec(*RECORDER, ros_arguments=common + tuple(
+            node_arguments(namespace, remaps, remap=False))))
+    for package, exe, name in graph_nodes(simulator):
+        specs.append(NodeSpec(package, exe, name, ros_arguments=common + tuple(
+            node_arguments(namespace, remaps))))
+    return namespaced(params, namespace), specs

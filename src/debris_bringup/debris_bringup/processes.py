@@ -10,7 +10,7 @@ import time
 
 from ament_index_python.packages import get_package_prefix, PackageNotFoundError
 
-from debris_bringup.params import node_arguments, NODE_ENV, UserError
+from debris_bringup.params import NodeSpec, UserError
 
 STOP_GRACE_S = 10.0  # s, wall: SIGINT, then SIGKILL after this
 
@@ -31,30 +31,23 @@ def executable(package: str, name: str) -> Path:
 class Graph:
     """The child processes of one run."""
 
-    def __init__(self, logs: Path, params_file: Path, remaps: dict[str, str] | None = None,
-                 commands_file: Path | None = None, namespace: str = '/') -> None:
+    def __init__(self, logs: Path, commands_file: Path | None = None) -> None:
         self.logs = logs
-        self.params_file = params_file
-        self.remaps = dict(remaps or {})
-        self.namespace = namespace
         self.commands_file = commands_file
         self.procs: dict[str, subprocess.Popen] = {}
         self.commands: dict[str, list[str]] = {}
+        self.env: dict[str, dict] = {}
         self.respawns: dict[str, int] = {}
 
-    def command(self, package: str, exe: str, remap: bool = True) -> list[str]:
-        """Return the command line of one node: parameter file, then the remapping rules."""
-        return ([str(executable(package, exe)), '--ros-args', '--params-file',
-                 str(self.params_file)]
-                + node_arguments(self.namespace, self.remaps, remap))
-
-    def start(self, package: str, exe: str, name: str, remap: bool = True) -> None:
-        """Start one node process with the run's parameter file (and remapping rules)."""
-        self.commands[name] = self.command(package, exe, remap)
+    def start(self, spec: NodeSpec) -> None:
+        """Start one node process as ``ros2 run`` would, with the spec's arguments."""
+        self.commands[spec.name] = [str(executable(spec.package, spec.executable)),
+                                    '--ros-args', *spec.ros_arguments]
+        self.env[spec.name] = dict(os.environ, **dict(spec.env))
         if self.commands_file is not None:
             with open(self.commands_file, 'a', encoding='utf-8') as f:
-                f.write(f'{name}: {shlex.join(self.commands[name])}\n')
-        self._spawn(name, 'wb')
+                f.write(f'{spec.name}: {shlex.join(self.commands[spec.name])}\n')
+        self._spawn(spec.name, 'wb')
 
     def restart(self, name: str) -> None:
         """Start a process again with the same command (its log is appended to)."""
@@ -65,7 +58,7 @@ class Graph:
         log = open(self.logs / f'{name}.log', mode)
         proc = subprocess.Popen(self.commands[name], stdout=log, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, start_new_session=True,
-                                env=NODE_ENV)
+                                env=self.env[name])
         log.close()
         self.procs[name] = proc
         (self.logs / f'{name}.pid').write_text(f'{proc.pid}\n', encoding='utf-8')

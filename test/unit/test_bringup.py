@@ -1,0 +1,93 @@
+"""The graph's one description: what the launcher starts and what the launch file adapts."""
+from pathlib import Path
+import runpy
+import sys
+import types
+
+import pytest
+
+from debris_bringup.config_files import config_dir, config_file
+from debris_bringup.params import describe_graph, load_params, parse_remaps, UserError
+from debris_testing.worlds import SMALL_WORLD, write_world
+
+
+def test_the_description_starts_the_recorder_first_and_every_node_with_its_rules(tmp_path):
+    world = write_world(SMALL_WORLD, tmp_path / 'w.yaml')
+    user = load_params(config_file('mission.yaml'))
+    content, specs = describe_graph(world, user, tmp_path / 'p.yaml', tmp_path / 'bag',
+                                    namespace='/c1',
+                                    remaps=parse_remaps(['/chaser/odom:=/fc/nav/odom']))
+    assert [s.name for s in specs] == ['recorder', 'chaser_sim', 'debris_queue', 'apf_planner',
+                                       'nmpc_controller']
+    for spec in specs:
+        args = list(spec.ros_arguments)
+        assert args[:2] == ['--params-file', str(tmp_path / 'p.yaml')]
+        assert '__ns:=/c1' in args and dict(spec.env)['OPENBLAS_NUM_THREADS'] == '1'
+        remapped = 'chaser/odom:=/fc/nav/odom' in args      # FROM relative: any namespace
+        assert remapped == (spec.name != 'recorder')         # the recorder records real names
+    sim = content['/c1/chaser_sim']['ros__parameters']
+    assert sim['initial_position'] == [0.0, 0.0] and sim['await_nodes'] == ['recorder']
+    assert content['/c1/debris_queue']['ros__parameters']['world_file'] == str(world.resolve())
+
+
+def test_without_recording_nothing_awaits_a_recorder(tmp_path):
+    world = write_world(SMALL_WORLD, tmp_path / 'w.yaml')
+    content, specs = describe_graph(world, {}, tmp_path / 'p.yaml', tmp_path / 'bag',
+                                    record=False)
+    assert 'recorder' not in [s.name for s in specs] and 'recorder' not in content
+    assert all('await_nodes' not in body['ros__parameters'] for body in content.values())
+
+
+def test_a_bad_world_is_one_config_error(tmp_path):
+    bad = write_world(dict(SMALL_WORLD, dock=[0.0]), tmp_path / 'bad.yaml')
+    with pytest.raises(ValueError, match='dock'):
+        describe_graph(bad, {}, tmp_path / 'p.yaml', tmp_path / 'bag')
+    with pytest.raises(UserError, match='not a topic of the graph'):
+        parse_remaps(['/not/ours:=/x'])
+
+
+class _Recorder:
+    """Stands for a launch/launch_ros class: keeps the arguments it was built with."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+class _Config:
+    def __init__(self, name):
+        self.name = name
+
+    def perform(self, context):
+        return context[self.name]
+
+
+def test_the_launch_file_adapts_the_description(tmp_path, monkeypatch):
+    """launch and launch_ros are not on PyPI: the file runs on modules that record its calls."""
+    fake = {'launch': types.ModuleType('launch'),
+            'launch.actions': types.ModuleType('launch.actions'),
+            'launch.substitutions': types.ModuleType('launch.substitutions'),
+            'launch_ros': types.ModuleType('launch_ros'),
+            'launch_ros.actions': types.ModuleType('launch_ros.actions')}
+    fake['launch'].LaunchDescription = _Recorder
+    fake['launch.actions'].DeclareLaunchArgument = _Recorder
+    fake['launch.actions'].OpaqueFunction = _Recorder
+    fake['launch.substitutions'].LaunchConfiguration = _Config
+    fake['launch_ros.actions'].Node = _Recorder
+    for name, module in fake.items():
+        monkeypatch.setitem(sys.modules, name, module)
+    launch_file = config_dir().parent / 'launch' / 'mission.launch.py'
+    description = runpy.run_path(str(launch_file))['generate_launch_description']()
+    declared, opaque = description.args[0][:-1], description.args[0][-1]
+    assert {d.args[0] for d in declared} == {'world', 'params', 'no_sim', 'sim_time', 'record',
+                                             'run_dir', 'namespace', 'remaps'}
+    context = {'world': str(write_world(SMALL_WORLD, tmp_path / 'w.yaml')), 'params': '',
+               'no_sim': 'false', 'sim_time': 'false', 'record': 'true',
+               'run_dir': str(tmp_path / 'run'), 'namespace': '/',
+               'remaps': '/chaser/odom:=/x/odom'}
+    nodes = opaque.kwargs['function'](context)
+    _, specs = describe_graph(Path(context['world']), load_params(config_file('mission.yaml')),
+                              tmp_path / 'run' / 'params.yaml', tmp_path / 'run' / 'bag',
+                              remaps=parse_remaps(['/chaser/odom:=/x/odom']))
+    assert [(n.kwargs['package'], n.kwargs['executable'], n.kwargs['ros_arguments'])
+            for n in nodes] == [(s.package, s.executable, list(s.ros_arguments)) for s in specs]
+    assert (tmp_path / 'run' / 'params.yaml').exists()
