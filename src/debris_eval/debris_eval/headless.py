@@ -428,8 +428,9 @@ def _changed(a: MissionStatus, b: MissionStatus) -> bool:
 def flight_recording(flight: Flight, capture_radius_m: float) -> Recording:
     """The ``Recording`` a graph run of this flight would have recorded.
 
-    The ``/mission/status`` samples are the supervisor's statuses where they changed, and the
-    last one (a TIMEOUT is recorded as FAILED, the state the graph would publish).
+    One ``/mission/status`` per odometry sample, as the planner node publishes: the
+    supervisor's status at that sample (a TIMEOUT is recorded as FAILED, the state the graph
+    would publish).
     """
     d = flight.dim
     rec = Recording(
@@ -445,16 +446,16 @@ def flight_recording(flight: Flight, capture_radius_m: float) -> Recording:
         cmd_t=flight.cmd_t.copy(), cmd_a=as_xyz(flight.cmd_u),
         cmd_log_ns=flight.cmd_wall_ns.copy())
     last = len(flight.t) - 1
-    samples = list(flight.statuses)
-    k_final, final = samples[-1]
-    if flight.state == STATE_TIMEOUT or k_final != last:
-        state = STATE_FAILED if flight.state == STATE_TIMEOUT else final.state
-        samples.append((last, dataclasses.replace(
-            final, state=state, odom_stamp=int(round(flight.t[last] * NS_PER_S)))))
-    for k, status in samples:
-        status = dataclasses.replace(status, capture_radius_m=float(capture_radius_m))
+    changes = dict(flight.statuses)  # sample index -> the status from there on
+    status = None
+    for k in range(len(flight.t)):  # one status per sample, as the planner node publishes
+        status = changes.get(k, status)
+        if k == last and flight.state == STATE_TIMEOUT:
+            status = dataclasses.replace(status, state=STATE_FAILED)
+        values = dataclasses.replace(status, capture_radius_m=float(capture_radius_m),
+                                     odom_stamp=int(round(flight.t[k] * NS_PER_S)))
         log_ns = flight.terminal_wall_ns if k == last else int(flight.odom_wall_ns[k])
-        rec.mission.append(StatusSample(float(flight.t[k]), log_ns, status.to_values()))
+        rec.mission.append(StatusSample(float(flight.t[k]), log_ns, values.to_values()))
     for i, step in enumerate(flight.ctrl_steps):
         status = step.status(latency_ms=flight.ctrl_s[i] * 1e3, sync_wait_ms=0.0)
         if status is not None:
