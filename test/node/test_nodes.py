@@ -84,13 +84,18 @@ class Harness:
             n.destroy_node()
 
 
+def planner_node():
+    """The planner awaiting the harness (no NMPC here) before its first status."""
+    return PlannerNode(parameter_overrides=[Parameter('await_consumers', value=False),
+                                            Parameter('await_nodes', value=['harness'])])
+
+
 def last_status(h):
     return convert.diagnostic_values(h.got['status'][-1], 'mission')
 
 
 def test_planner_plans_clear_legs_and_advances_on_capture():
-    planner = PlannerNode(parameter_overrides=[Parameter('await_consumers', value=False),
-                                               Parameter('await_nodes', value=['harness'])])
+    planner = planner_node()
     h = Harness(planner)
     h.give_world(planner)
     h.send_odom(0.0, [0.0, 0.0, 0.0, 0.0])
@@ -120,8 +125,7 @@ def test_planner_plans_clear_legs_and_advances_on_capture():
 
 
 def test_planner_reports_a_leg_it_cannot_plan():
-    planner = PlannerNode(parameter_overrides=[Parameter('await_consumers', value=False),
-                                               Parameter('await_nodes', value=['harness'])])
+    planner = planner_node()
     h = Harness(planner)
     h.give_world(planner)
     # the chaser starts inside an obstacle's safety margin: no leg can be planned from there
