@@ -113,11 +113,13 @@ def write_mission(bag_dir: Path, events: list[tuple[int, str, object]]) -> Path:
 
 
 def mission_status(t: float, state: str, visited: int, total: int, capture: float,
-                   extra_ns: int = 0) -> tuple[int, str, DiagnosticArray]:
+                   extra_ns: int = 0, seq: int | None = None) -> tuple[int, str, DiagnosticArray]:
     values = {'state': state, 'leg': visited, 'legs_total': total + 1,
               'targets_visited': visited, 'targets_total': total, 'goal': '0 0',
               'capture_radius_m': capture, 'odom_stamp': int(round(t * 1e9)),
               'path_stamp': 0}
+    if seq is not None:   # the planner's count of statuses sent
+        values['seq'] = seq
     # header stamp later than odom_stamp: the metrics must time the mission by odom_stamp
     return (log_ns(t, extra_ns), '/mission/status', diagnostic('mission', t + 0.5, values))
 
@@ -134,24 +136,33 @@ CAPTURE = 0.2
 
 @pytest.fixture
 def line_bag(tmp_path):
+    return write_mission(tmp_path / 'line', line_events())
+
+
+def line_events(nmpc_seq=None) -> list:
+    """The straight-line flight; ``nmpc_seq(i)`` adds command i's NMPC status with that seq."""
     events = [(log_ns(0.0, -3), '/debris/targets',
                pose_array([(0, 0), (1.25, 0), (0, 0)])),
               (log_ns(0.0, -2), '/debris/obstacles', markers([SPHERE_IN, SPHERE_FAR])),
               (log_ns(0.0, -1), '/planner/path', path_msg([(0, 0), (0.6, 0.3), (1.25, 0)])),
-              mission_status(0.0, 'EXECUTING', 0, 1, CAPTURE)]
+              mission_status(0.0, 'EXECUTING', 0, 1, CAPTURE, seq=1)]
     for i in range(N):
         t = i * DT
         events.append((log_ns(t), '/chaser/odom',
                        odom(t, (0.5 * A * t * t, 0.0, 0.0), (A * t, 0.0, 0.0))))
         if i < N - 1:
             events.append((log_ns(t, 1000), '/chaser/accel_cmd', accel(t, (A, 0.0, 0.0))))
+            if nmpc_seq is not None:
+                values = {'solve_ms': 1.0, 'latency_ms': 2.0, 'fallback': '',
+                          'seq': nmpc_seq(i)}
+                events.append((log_ns(t, 1500), '/nmpc/status', diagnostic('nmpc', t, values)))
         if 0 < i < N - 1:  # the planner answers every sample
-            events.append(mission_status(t, 'EXECUTING', 0, 1, CAPTURE))
+            events.append(mission_status(t, 'EXECUTING', 0, 1, CAPTURE, seq=i + 1))
     # the simulator re-sent the initial odometry once: one sample, not two
     events.append((log_ns(0.0, 10), '/chaser/odom', odom(0.0, (0, 0, 0), (0, 0, 0))))
     t_end = (N - 1) * DT
-    events.append(mission_status(t_end, 'COMPLETE', 1, 1, CAPTURE, 5000))
-    return write_mission(tmp_path / 'line', events)
+    events.append(mission_status(t_end, 'COMPLETE', 1, 1, CAPTURE, 5000, seq=N))
+    return events
 
 
 def test_straight_line_metrics_match_closed_form(line_bag):
@@ -458,5 +469,56 @@ def test_a_recording_without_the_latched_world_or_with_a_status_gap_is_incomplet
     hole = _without(line_bag, tmp_path / 'hole',
                     lambda topic, _, msg: topic == '/mission/status'
                     and 1.0 < msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec < 3.2)
-    assert any('mission statuses have a' in p
+    assert any(p.startswith('mission statuses: 21 missing')
                for p in compute_metrics(hole)['recording_problems'])
+    one = _without(line_bag, tmp_path / 'one',
+                   lambda topic, _, msg: topic == '/mission/status'
+                   and abs(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec - 2.5) < 1e-6)
+    assert any(p.startswith('mission statuses: 1 missing')
+               for p in compute_metrics(one)['recording_problems'])
+
+
+def _stamp_s(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def test_a_pause_of_the_publishers_is_not_a_recording_loss(tmp_path):
+    """An odometry dropout (nothing to answer) and a restarted NMPC (its seq starts again)."""
+    dropout = [(log_t, topic, msg) for log_t, topic, msg in line_events(lambda i: i + 1)
+               if not (topic in ('/chaser/odom', '/chaser/accel_cmd', '/nmpc/status',
+                                 '/mission/status')
+                       and 1.5 < _stamp_s(msg) - (0.5 if topic == '/mission/status' else 0)
+                       < 3.5)]
+    for topic in ('/mission/status', '/nmpc/status'):  # the publishers counted what they sent
+        sent = [msg for _, name, msg in dropout if name == topic]
+        for seq, msg in enumerate(sent, start=1):
+            next(kv for kv in msg.status[0].values if kv.key == 'seq').value = str(seq)
+    paused = write_mission(tmp_path / 'dropout', dropout)
+    m = compute_metrics(paused)
+    assert m['recording_problems'] == [] and m['recording_complete'] is True
+    # the NMPC killed at 1.5 s and restarted at 3.5 s: no commands in between, seq from 1
+    restart = [(log_t, topic, msg) for log_t, topic, msg in
+               line_events(lambda i: i + 1 if i * DT < 1.5 else i - 34)
+               if not (topic in ('/chaser/accel_cmd', '/nmpc/status')
+                       and 1.5 <= _stamp_s(msg) < 3.5)]
+    m = compute_metrics(write_mission(tmp_path / 'restart', restart))
+    assert m['recording_problems'] == [] and m['recording_complete'] is True
+
+
+def test_lost_commands_nmpc_statuses_and_odometry_are_found_by_their_publishers_counts(
+        tmp_path):
+    bag = write_mission(tmp_path / 'full', line_events(lambda i: i + 1))
+    assert compute_metrics(bag)['recording_problems'] == []
+    one_cmd = _without(bag, tmp_path / 'cmd', lambda topic, _, msg: topic == '/chaser/accel_cmd'
+                       and abs(_stamp_s(msg) - 2.0) < 1e-6)
+    assert compute_metrics(one_cmd)['recording_problems'] == [
+        'commands: 1 sent (their NMPC status is recorded) are not recorded (first at 2.00 s)']
+    both = _without(bag, tmp_path / 'both', lambda topic, _, msg:
+                    topic in ('/chaser/accel_cmd', '/nmpc/status')
+                    and 2.0 < _stamp_s(msg) < 2.45)
+    assert compute_metrics(both)['recording_problems'] == [
+        "NMPC statuses: 4 missing from the publishers' sequence (first after seq 21)"]
+    odom = _without(bag, tmp_path / 'odom', lambda topic, _, msg: topic == '/chaser/odom'
+                    and abs(_stamp_s(msg) - 3.0) < 1e-6)
+    assert compute_metrics(odom)['recording_problems'] == [
+        'odometry: 1 samples answered by a status are not recorded (first at 3.00 s)']

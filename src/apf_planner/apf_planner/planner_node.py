@@ -48,6 +48,7 @@ class PlannerNode(Node):
         self.frame_id = 'map'
         self.odom: tuple[int, np.ndarray] | None = None   # (stamp ns, state [p, v])
         self.rejected_odom = 0
+        self.statuses_sent = 0   # /mission/status messages published (their seq)
 
         self.path_pub = self.create_publisher(Path, relative(topics.PATH_TOPIC),
                                               contract.LATCHED_QOS)
@@ -109,7 +110,8 @@ class PlannerNode(Node):
                                        f'status', throttle_duration_sec=5.0)
                 return
         self._report(stamp_ns, self.supervisor.observe(stamp_ns, x))
-        status = self.supervisor.status(stamp_ns)
+        self.statuses_sent += 1
+        status = self.supervisor.status(stamp_ns, self.statuses_sent)
         failed = status.state == topics.STATE_FAILED
         self.status_pub.publish(convert.diagnostic_msg(
             topics.MISSION_STATUS_NAME,

@@ -31,12 +31,18 @@ are the recording's (distinct stamps), command ``k`` being ``a_k`` at ``t_k``.
 | `success` | all targets visited, returned to the dock, zero collisions, complete recording |
 
 A recording is complete (:func:`recording_problems`) when it holds the world (targets and
-obstacles: latched topics, recorded once), when the commands start within
-``LATE_PERIODS`` command periods of the first planned leg's stamp and have no gap longer than
-``GAP_PERIODS`` periods up to the end of the flight, and when the mission statuses start at
-the first odometry sample (within the same tolerance) and have no such gap either. A bag that
-lost messages (a recorder that joined late, stopped early or dropped under load) is reported
-as incomplete, and a mission is never a success from it.
+obstacles: latched topics, recorded once), when the commands start within ``LATE_PERIODS``
+command periods of the first planned leg's stamp and the mission statuses within as many
+odometry periods of the first odometry sample, when both streams reach the end of the flight,
+and when nothing is missing in between. In between, a stream's publisher counts what it sends
+(``seq`` of the mission and NMPC statuses; a restarted node starts again at 1): a jump in the
+recorded sequence is a loss, an NMPC status whose command (same stamp) is not recorded is a
+loss, and a status that answers an odometry sample the bag does not hold is a loss; a pause of
+the publisher itself (an odometry dropout, a killed and restarted node) is not. Recordings
+without ``seq`` (older versions) fall back to a gap rule: no hole longer than
+``GAP_PERIODS`` periods and ``MIN_GAP_S``. A bag that lost messages (a recorder that joined
+late, stopped early or dropped under load) is reported as incomplete, and a mission is never
+a success from it.
 
 (+) the flight ends at the COMPLETE instant (the graph holds at the dock until it is
 stopped); without a COMPLETE status, at the last odometry sample. Collisions, clearance and
@@ -197,11 +203,14 @@ def recording_problems(rec: Recording, t_end: float | None = None) -> list[str]:
     odom_period = float(np.median(np.diff(rec.odom_t))) if len(rec.odom_t) > 1 else 0.0
     status_t = np.array(sorted({_stamp_value_ns(s.values, 'odom_stamp') or 0
                                 for s in rec.mission}), dtype=float) / NS_PER_S
+    mission_seq = _sequence_problems('mission statuses', rec.mission)
     if len(status_t) == 0:
         problems.append('no /mission/status message')
     else:
         problems += _coverage('mission statuses', status_t, float(rec.odom_t[0]), end,
-                              odom_period)
+                              odom_period, gaps=mission_seq is None)
+        problems += mission_seq or []
+        problems += _unrecorded_odometry(rec, status_t, end)
     planned = [_stamp_value_ns(s.values, 'path_stamp') for s in rec.mission]
     planned = [p for p in planned if p is not None and p >= 0]
     if planned:
@@ -209,25 +218,72 @@ def recording_problems(rec: Recording, t_end: float | None = None) -> list[str]:
         if len(rec.cmd_t) == 0:
             problems.append(f'no command although a leg was planned at {first_leg:.2f} s')
         else:
+            nmpc_seq = _sequence_problems('NMPC statuses', rec.nmpc) if rec.nmpc else None
             period = float(np.median(np.diff(rec.cmd_t))) if len(rec.cmd_t) > 1 else 0.0
-            problems += _coverage('commands', rec.cmd_t, first_leg, end, period)
+            problems += _coverage('commands', rec.cmd_t, first_leg, end, period,
+                                  gaps=nmpc_seq is None)
+            if nmpc_seq is not None:
+                problems += nmpc_seq + _unrecorded_commands(rec, end)
     return problems
 
 
+def _sequence_problems(what: str, samples: list[StatusSample]) -> list[str] | None:
+    """Losses seen in the publishers' ``seq`` counts (None: the statuses carry none)."""
+    seqs = [_stamp_value_ns(s.values, 'seq') for s in sorted(samples, key=lambda s: s.log_ns)]
+    if not seqs or any(q is None or q <= 0 for q in seqs):
+        return None
+    lost, first_at = 0, None
+    for k in range(1, len(seqs)):
+        jump = seqs[k] - seqs[k - 1] - 1
+        if jump > 0:   # (a smaller seq: a restarted publisher, nothing lost)
+            lost += jump
+            first_at = seqs[k - 1] if first_at is None else first_at
+    if lost:
+        return [f'{what}: {lost} missing from the publishers\' sequence (first after '
+                f'seq {first_at})']
+    return []
+
+
+def _unrecorded_odometry(rec: Recording, status_t: np.ndarray, end: float) -> list[str]:
+    """Statuses that answer odometry samples the bag does not hold."""
+    held = np.round(rec.odom_t * NS_PER_S).astype(np.int64)
+    answered = np.round(status_t[status_t <= end] * NS_PER_S).astype(np.int64)
+    missing = np.setdiff1d(answered[answered > 0], held)
+    if len(missing):
+        return [f'odometry: {len(missing)} samples answered by a status are not recorded '
+                f'(first at {missing[0] / NS_PER_S:.2f} s)']
+    return []
+
+
+def _unrecorded_commands(rec: Recording, end: float) -> list[str]:
+    """NMPC statuses whose command (same stamp) the bag does not hold."""
+    held = np.round(rec.cmd_t * NS_PER_S).astype(np.int64)
+    sent = np.array([round(s.t_s * NS_PER_S) for s in rec.nmpc if s.t_s < end],
+                    dtype=np.int64)
+    missing = np.setdiff1d(sent, held)
+    if len(missing):
+        return [f'commands: {len(missing)} sent (their NMPC status is recorded) are not '
+                f'recorded (first at {missing[0] / NS_PER_S:.2f} s)']
+    return []
+
+
 def _coverage(what: str, stamps: np.ndarray, start: float, end: float,
-              period: float) -> list[str]:
-    """Problems of a stream that should cover [start, end] every ``period`` seconds."""
+              period: float, gaps: bool = True) -> list[str]:
+    """Problems of a stream that should cover [start, end] every ``period`` seconds.
+
+    ``gaps``: also report the longest hole inside (the rule for streams without ``seq``).
+    """
     out = []
     late = max(LATE_PERIODS * period, 1e-9)
     if stamps[0] > start + late:
         out.append(f'{what} start at {stamps[0]:.2f} s, the span at {start:.2f} s '
                    f'({stamps[0] - start:.2f} s missing)')
     inside = stamps[stamps <= end + late]
-    if len(inside) > 1:
-        gaps = np.diff(inside)
-        k = int(np.argmax(gaps))
-        if gaps[k] > max(GAP_PERIODS * period, MIN_GAP_S):
-            out.append(f'{what} have a {gaps[k]:.2f} s gap after {inside[k]:.2f} s')
+    if gaps and len(inside) > 1:
+        holes = np.diff(inside)
+        k = int(np.argmax(holes))
+        if holes[k] > max(GAP_PERIODS * period, MIN_GAP_S):
+            out.append(f'{what} have a {holes[k]:.2f} s gap after {inside[k]:.2f} s')
     if len(inside) and inside[-1] < end - max(GAP_PERIODS * period, MIN_GAP_S):
         out.append(f'{what} end at {inside[-1]:.2f} s, the span at {end:.2f} s')
     return out

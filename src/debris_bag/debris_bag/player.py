@@ -152,9 +152,9 @@ def playback_window(options: ReplayOptions, info: BagInfo) -> tuple[int, int]:
     return start, min(info.end_ns, start + int(round(options.duration_s * NS_PER_S)))
 
 
-def select_topics(options: ReplayOptions, topics: dict[str, BagTopic]) -> list[str]:
+def select_topics(options: ReplayOptions, bag_topics: dict[str, BagTopic]) -> list[str]:
     """Return the bag topics to play (sorted), after --topics/--exclude/--odom-only/--clock."""
-    names = set(topics)
+    names = set(bag_topics)
     if options.odom_only_out is not None:
         wanted = {topics.ODOM_TOPIC, *ODOM_ONLY_LATCHED}
         if options.clock_hz == 0:
@@ -164,7 +164,7 @@ def select_topics(options: ReplayOptions, topics: dict[str, BagTopic]) -> list[s
         names &= wanted
         names -= set(options.record_topics)
     if options.topics:
-        missing = sorted(set(options.topics) - set(topics))
+        missing = sorted(set(options.topics) - set(bag_topics))
         if missing:
             raise ValueError(f'--topics: not in the bag: {", ".join(missing)}')
         names &= set(options.topics)

@@ -85,6 +85,10 @@ class MissionStatus(_Values):
     """ns, stamp of the odometry sample this status answers."""
     path_stamp: int
     """ns, stamp of the current leg's path message; -1 while no leg is planned."""
+    seq: int = 0
+    """Statuses the publishing planner has sent, this one included (1 for its first; a
+    restarted planner starts again at 1; 0: not a published status). A jump in a recording
+    means statuses were lost on the way."""
 
     name = MISSION_STATUS_NAME
 
@@ -112,5 +116,8 @@ class NmpcStatus(_Values):
     """'' when the solver's plan was used, else the fallback taken ('shifted_plan', ...)."""
     max_slack_m: float
     """m, largest keep-out slack of the plan (constraint violation)."""
+    seq: int = 0
+    """Commands the publishing controller has sent, this status's one included (each status
+    follows its command with the same stamp; a restarted controller starts again at 1)."""
 
     name = NMPC_STATUS_NAME

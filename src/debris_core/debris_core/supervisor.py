@@ -181,12 +181,15 @@ class MissionSupervisor:
         self.state = STATE_EXECUTING
         return plan
 
-    def status(self, stamp_ns: int) -> MissionStatus:
-        """The ``/mission/status`` values answering the sample at ``stamp_ns``."""
+    def status(self, stamp_ns: int, seq: int = 0) -> MissionStatus:
+        """The ``/mission/status`` values answering the sample at ``stamp_ns``.
+
+        ``seq`` is the publisher's count of statuses sent, this one included.
+        """
         n_legs = self.n_legs
         return MissionStatus(
             state=self.state, leg=self.leg, legs_total=n_legs,
             targets_visited=min(self.leg, max(n_legs - 1, 0)),
             targets_total=max(n_legs - 1, 0), goal=self.goal,
             capture_radius_m=self.capture_radius_m, odom_stamp=int(stamp_ns),
-            path_stamp=self.path_stamp_ns)
+            path_stamp=self.path_stamp_ns, seq=int(seq))

@@ -453,11 +453,11 @@ def flight_recording(flight: Flight, capture_radius_m: float) -> Recording:
         if k == last and flight.state == STATE_TIMEOUT:
             status = dataclasses.replace(status, state=STATE_FAILED)
         values = dataclasses.replace(status, capture_radius_m=float(capture_radius_m),
-                                     odom_stamp=int(round(flight.t[k] * NS_PER_S)))
+                                     odom_stamp=int(round(flight.t[k] * NS_PER_S)), seq=k + 1)
         log_ns = flight.terminal_wall_ns if k == last else int(flight.odom_wall_ns[k])
         rec.mission.append(StatusSample(float(flight.t[k]), log_ns, values.to_values()))
     for i, step in enumerate(flight.ctrl_steps):
-        status = step.status(latency_ms=flight.ctrl_s[i] * 1e3, sync_wait_ms=0.0)
+        status = step.status(latency_ms=flight.ctrl_s[i] * 1e3, sync_wait_ms=0.0, seq=i + 1)
         if status is not None:
             rec.nmpc.append(StatusSample(float(flight.cmd_t[i]), int(flight.cmd_wall_ns[i]),
                                          status.to_values()))

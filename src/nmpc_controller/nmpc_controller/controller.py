@@ -54,15 +54,19 @@ class ControlStep:
     result: NmpcResult | None
     """The solver's result (None for controllers without one)."""
 
-    def status(self, latency_ms: float, sync_wait_ms: float) -> NmpcStatus | None:
-        """The ``/nmpc/status`` values of this step (None without a solver result)."""
+    def status(self, latency_ms: float, sync_wait_ms: float,
+               seq: int = 0) -> NmpcStatus | None:
+        """The ``/nmpc/status`` values of this step (None without a solver result).
+
+        ``seq`` is the publisher's count of commands sent, this step's one included.
+        """
         r = self.result
         if r is None:
             return None
         return NmpcStatus(solve_ms=r.solve_time_s * 1e3, latency_ms=float(latency_ms),
                           sync_wait_ms=float(sync_wait_ms), iterations=int(r.iterations),
                           solver_status=str(r.status), fallback=r.fallback,
-                          max_slack_m=float(r.max_slack_m))
+                          max_slack_m=float(r.max_slack_m), seq=int(seq))
 
 
 class LegController:

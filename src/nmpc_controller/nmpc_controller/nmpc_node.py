@@ -35,6 +35,7 @@ Faults it survives (each counted, logged and reported on ``/nmpc/status`` and ``
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -88,6 +89,7 @@ class NmpcNode(Node):
         self.counters = {'steps': 0, 'fallbacks': 0, 'overruns': 0, 'rejected_odom': 0,
                          'rejected_paths': 0, 'time_resets': 0, 'stale_periods': 0,
                          'sync_timeouts': 0, 'rejected_status': 0}
+        self.commands_sent = 0   # commands published, each followed by its /nmpc/status (seq)
 
         self.cmd_pub = self.create_publisher(AccelStamped, relative(topics.ACCEL_CMD_TOPIC),
                                              contract.STREAM_QOS)
@@ -236,7 +238,8 @@ class NmpcNode(Node):
                                                self.params.frame_id))
         latency_ms = (time.perf_counter() - wall_in) * 1e3
         self._count(step)
-        status = step.status(latency_ms, sync_wait_ms)
+        self.commands_sent += 1
+        status = step.status(latency_ms, sync_wait_ms, self.commands_sent)
         level = DiagnosticStatus.WARN if status.fallback else DiagnosticStatus.OK
         self.status_pub.publish(convert.diagnostic_msg(
             topics.NMPC_STATUS_NAME, level, status.fallback or 'ok', status.to_values(),
@@ -315,9 +318,10 @@ class NmpcNode(Node):
         u = self.controller.dead_reckoning_command(now_ns)
         stamp = self.get_clock().now().to_msg()
         self.cmd_pub.publish(convert.accel_msg(u, stamp, self.params.frame_id))
+        self.commands_sent += 1
         self.status_pub.publish(convert.diagnostic_msg(
             topics.NMPC_STATUS_NAME, DiagnosticStatus.ERROR, 'odometry stale',
-            STALE_STATUS.to_values(), stamp))
+            dataclasses.replace(STALE_STATUS, seq=self.commands_sent).to_values(), stamp))
 
     def _publish_diagnostics(self) -> None:
         stale = self.controller.stale_state is not None
