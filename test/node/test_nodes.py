@@ -300,8 +300,9 @@ def test_nmpc_rejects_absurd_odometry_and_resets_when_time_goes_backwards():
     h.send_odom(1.1, [0.0, -1.0, 50.0, 0.0])        # 50 m/s: a navigation glitch
     assert h.spin_until(lambda: nmpc.counters['rejected_odom'] == 1)
     h.send_odom(0.2, [0.0, -1.0, 0.1, 0.0])         # the clock was reset
-    assert h.spin_until(lambda: nmpc.counters['time_resets'] == 1 and len(h.got['cmd']) == 2)
-    assert convert.time_ns(h.got['cmd'][-1].header.stamp) == 200_000_000
+    assert h.spin_until(lambda: nmpc.counters['time_resets'] == 1 and len(h.got['cmd']) >= 2)
+    # the reset sample is answered next (dead-reckoning brakes may follow once it is stale)
+    assert convert.time_ns(h.got['cmd'][1].header.stamp) == 200_000_000
     assert all(np.all(np.isfinite(convert.accel_from_msg(c, 2))) for c in h.got['cmd'])
     h.close()
 

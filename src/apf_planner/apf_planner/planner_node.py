@@ -53,7 +53,7 @@ class PlannerNode(Node):
         self.path_pub = self.create_publisher(Path, relative(topics.PATH_TOPIC),
                                               contract.LATCHED_QOS)
         self.status_pub = self.create_publisher(
-            DiagnosticArray, relative(topics.MISSION_STATUS_TOPIC), contract.LATCHED_QOS)
+            DiagnosticArray, relative(topics.MISSION_STATUS_TOPIC), contract.STATUS_QOS)
         self.create_subscription(PoseArray, relative(topics.TARGETS_TOPIC), self._on_targets,
                                  contract.LATCHED_QOS)
         self.create_subscription(MarkerArray, relative(topics.OBSTACLES_TOPIC),

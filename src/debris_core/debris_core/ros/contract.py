@@ -19,10 +19,16 @@ def _profile(reliability: ReliabilityPolicy, durability: DurabilityPolicy,
                       liveliness_lease_duration=_UNSET)
 
 
+STREAM_DEPTH = 100   # samples a stream publisher keeps for a slow reliable reader
+
 # World description and plans: late joiners (a restarted node, the recorder) get the last one.
 LATCHED_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL, 1)
-# Streams: odometry, commands, per-step controller status.
-STREAM_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 10)
+# Streams: odometry, commands, per-step controller status. The depth is what a reliable
+# writer keeps for a reader that fell behind (a recorder under load): 100 samples, 5 s at 20 Hz.
+STREAM_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, STREAM_DEPTH)
+# /mission/status as the planner publishes it: latched (a late joiner gets the newest) and one
+# per odometry sample, so as deep as a stream; its subscribers take LATCHED_QOS (the newest).
+STATUS_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL, STREAM_DEPTH)
 # Odometry subscriptions accept best-effort publishers (a flight computer's navigation filter)
 # as well as reliable ones: a best-effort subscription matches both.
 SENSOR_QOS = _profile(ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE, 10)
