@@ -7,7 +7,7 @@ STAMP := $(VENV)/.requirements-installed
 BUILD_STAMP := install/.built
 SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' \
     -o -name 'README.md' | sort) \
-    $(wildcard config/*.yaml)
+    $(wildcard config/*.yaml) $(shell find interfaces -type f | sort)
 ENV := source scripts/env.sh &&
 WORLD ?= config/default_world.yaml
 PARAMS ?= config/mission.yaml
@@ -22,10 +22,17 @@ $(STAMP): requirements.txt
 	$(VENV)/bin/python -m pip install --quiet -r requirements.txt
 	touch $@
 
+# interfaces/ (tf2_msgs, not on PyPI) joins the build only where no installed prefix has the
+# package (scripts/interface_paths.sh): with the PyPI wheels it is built into install/ (the
+# hook points the wheels' exported Python include directories at this machine's headers), a
+# stock Jazzy install uses its own. The CMake arguments only reach CMake packages.
 build: $(BUILD_STAMP)
 $(BUILD_STAMP): $(STAMP) $(SOURCES)
-	$(ENV) colcon --log-base log/colcon build --symlink-install --base-paths src \
-	    --event-handlers console_cohesion- summary-
+	$(ENV) colcon --log-base log/colcon build --symlink-install \
+	    --base-paths src $$(scripts/interface_paths.sh) \
+	    --event-handlers console_cohesion- summary- \
+	    --cmake-args -DBUILD_TESTING=OFF \
+	    -DCMAKE_PROJECT_INCLUDE=$(CURDIR)/interfaces/cmake/wheel_python_includes.cmake
 	touch $@
 
 mission: build

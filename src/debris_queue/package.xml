@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>debris_core</exec_depend>
   <exec_depend>apf_planner</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -68,18 +68,51 @@ def test_small_mission_succeeds_and_metrics_say_so(two_runs):
     assert (runs[0] / 'trajectory.png').stat().st_size > 10_000
 
 
+def transforms(bag_dir: Path, topic: str) -> list:
+    """Every TransformStamped recorded on ``topic`` (/tf or /tf_static), in order."""
+    with open(next(bag_dir.glob('*.mcap')), 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [t for _, _, _, msg in reader.iter_decoded_messages(topics=[topic])
+                for t in msg.transforms]
+
+
 def test_bag_holds_every_topic_of_the_contract_and_decodes(two_runs):
     _, runs = two_runs
     bag = runs[0] / 'bag'
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     topics = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
     for name in ('/debris/targets', '/debris/obstacles', '/planner/path', '/chaser/odom',
-                 '/chaser/accel_cmd', '/mission/status', '/nmpc/status', '/clock'):
+                 '/chaser/accel_cmd', '/mission/status', '/nmpc/status', '/clock', '/tf',
+                 '/tf_static'):
         assert topics[name]['message_count'] > 0, name
     assert topics['/planner/path']['message_count'] == 7       # dock, 6 targets, dock
+    assert topics['/tf_static']['message_count'] == 1          # latched, all static frames
     odom = odometry(bag)
     assert len(odom) == topics['/chaser/odom']['message_count']
     assert np.all(np.isfinite(odom))
+
+
+def test_bag_holds_the_chaser_transform_of_every_odometry_sample_and_the_world_frames(
+        two_runs):
+    _, runs = two_runs
+    bag = runs[0] / 'bag'
+    odom = {row[0]: row[1:3] for row in odometry(bag)}         # stamp (s) -> x, y (m)
+    tf = transforms(bag, '/tf')
+    assert {(t.header.frame_id, t.child_frame_id) for t in tf} == {('map', 'chaser')}
+    stamps = [t.header.stamp.sec + t.header.stamp.nanosec * 1e-9 for t in tf]
+    # once per sample, from the first step to the last (the recorder may stop between the
+    # last sample's odometry and its transform)
+    assert stamps == sorted(set(stamps)) and stamps[0] <= 0.1 and max(odom) - stamps[-1] <= 0.1
+    assert stamps == sorted(s for s in odom if stamps[0] <= s <= stamps[-1])
+    for t, stamp in zip(tf, stamps):
+        tr = t.transform.translation
+        assert [tr.x, tr.y] == list(odom[stamp]) and tr.z == 0.0
+    world = load_world(config_file('default_world.yaml'))
+    static = {t.child_frame_id: t for t in transforms(bag, '/tf_static')}
+    assert list(static) == ['dock', *world.target_names]
+    for name, point in zip(static, [world.dock, *world.targets]):
+        tr = static[name].transform.translation
+        assert static[name].header.frame_id == 'map' and [tr.x, tr.y] == list(point)
 
 
 def complete_time(run: Path) -> float:

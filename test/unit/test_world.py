@@ -35,6 +35,8 @@ def broken(**changes):
     (broken(obstacles=[{'position': [8.0, 8.0], 'radius': 1.0, 'mass': 3}]),
      'obstacles[0].mass', 'unknown key'),
     ({'targets': GOOD['targets']}, 'dock', 'missing'),
+    (broken(frame_id='/map'), 'frame_id', 'no leading /'),
+    (broken(frame_id=''), 'frame_id', 'non-empty'),
 ])
 def test_rule_violations_name_field_and_rule(data, field, rule):
     with pytest.raises(WorldError) as err:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from debris_core.checks import is_finite_real, is_positive_real
+from debris_core.checks import is_finite_real, is_frame_id, is_positive_real
 from debris_core.config import ConfigError, setting
 from debris_core.dynamics import make_model, SUPPORTED_DIMS
 
@@ -43,9 +43,9 @@ class SimParams:
     max_sim_time_s: float = setting(0.0, range=(0.0, 1.0e9))
     """s sim, the simulation stops here (0 = no limit)."""
     frame_id: str = 'map'
-    """World frame of the odometry (REP 105 map, or lvlh in orbit)."""
+    """World frame of the odometry and the parent of the TF broadcast (REP 105 map, or lvlh)."""
     child_frame_id: str = 'chaser'
-    """Body frame of the chaser (Odometry.child_frame_id)."""
+    """Body frame of the chaser (Odometry.child_frame_id, the child of frame_id on /tf)."""
 
     def __post_init__(self) -> None:
         """Check the values that the ranges cannot express (one-line ConfigError)."""
@@ -58,6 +58,13 @@ class SimParams:
             value = list(getattr(self, name))
             if len(value) != self.dim or not all(is_finite_real(v) for v in value):
                 raise ConfigError(f'{name}: must be {self.dim} finite numbers, got {value}')
+        for name in ('frame_id', 'child_frame_id'):
+            if not is_frame_id(getattr(self, name)):
+                raise ConfigError(f'{name}: must be a frame name (non-empty, no leading /, '
+                                  f'no spaces), got {getattr(self, name)!r}')
+        if self.frame_id == self.child_frame_id:
+            raise ConfigError(f'child_frame_id: must differ from frame_id, got '
+                              f'{self.child_frame_id!r} for both')
         try:
             make_model(self.model, self.dim, self.mean_motion_radps)
         except ValueError as exc:

@@ -1,4 +1,9 @@
-"""Simulator node: acceleration commands in, odometry and /clock out.
+"""Simulator node: acceleration commands in, odometry, TF and /clock out.
+
+With every odometry sample the node broadcasts the transform ``frame_id -> child_frame_id``
+(``map -> chaser``) on /tf, stamped with the odometry stamp and carrying the odometry
+position (tf2_ros's broadcaster QoS; once per stamp: the re-sent initial sample is not
+repeated). The static frames of the world (dock, targets) are the queue node's.
 
 Modes:
 
@@ -23,6 +28,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from tf2_msgs.msg import TFMessage
 
 from chaser_sim.params import SimParams
 from chaser_sim.simulator import ChaserSimulator
@@ -61,10 +67,12 @@ class SimNode(Node):
         self.timeouts = 0
         self.rejected = 0
         self.last_publish_wall = 0.0
+        self.tf_stamp_ns = -1                # stamp of the latest broadcast transform
 
         self.odom_pub = self.create_publisher(Odometry, relative(topics.ODOM_TOPIC),
                                               contract.STREAM_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK_TOPIC, contract.CLOCK_QOS)
+        self.tf_pub = self.create_publisher(TFMessage, relative(topics.TF_TOPIC), contract.TF_QOS)
         self.cmd_sub = self.create_subscription(AccelStamped, relative(topics.ACCEL_CMD_TOPIC),
                                                 self._on_command, contract.STREAM_QOS)
         self.step_gc = self.create_guard_condition(self._on_step_ready)
@@ -148,8 +156,13 @@ class SimNode(Node):
     def _publish(self) -> None:
         stamp = convert.time_msg(self.sim.t)
         self.clock_pub.publish(ClockMsg(clock=stamp))
-        self.odom_pub.publish(convert.odom_msg(self.sim.x, self.dim, stamp, self.params.frame_id,
-                                               self.params.child_frame_id))
+        p = self.params
+        self.odom_pub.publish(convert.odom_msg(self.sim.x, self.dim, stamp, p.frame_id,
+                                               p.child_frame_id))
+        if self.sim.t_ns != self.tf_stamp_ns:
+            self.tf_stamp_ns = self.sim.t_ns
+            self.tf_pub.publish(TFMessage(transforms=[convert.transform_msg(
+                self.sim.x[:self.dim], stamp, p.frame_id, p.child_frame_id)]))
         self.last_publish_wall = time.monotonic()
 
 

@@ -23,6 +23,12 @@ def is_positive_real(value: object) -> bool:
     return is_finite_real(value) and value > 0.0
 
 
+def is_frame_id(value: object) -> bool:
+    """True for a name tf2 accepts as a frame: a non-empty string, no leading '/', no spaces."""
+    return (isinstance(value, str) and bool(value) and not value.startswith('/')
+            and not any(c.isspace() for c in value))
+
+
 def all_finite(arr: np.ndarray) -> bool:
     """True when every entry of ``arr`` is finite (fast path: a finite sum; exact either way)."""
     return math.isfinite(arr.sum()) or bool(np.isfinite(arr).all())

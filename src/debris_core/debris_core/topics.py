@@ -19,6 +19,9 @@ MISSION_STATUS_TOPIC = '/mission/status'  # diagnostic_msgs/DiagnosticArray, sta
 NMPC_STATUS_TOPIC = '/nmpc/status'     # diagnostic_msgs/DiagnosticArray, one per control step
 DIAGNOSTICS_TOPIC = '/diagnostics'     # diagnostic_msgs/DiagnosticArray, ROS convention, 1 Hz
 CLOCK_TOPIC = '/clock'                 # rosgraph_msgs/Clock
+# TF is namespaced with the graph, as multi-robot ROS systems (Nav2) remap it: one tree each
+TF_TOPIC = '/tf'                       # tf2_msgs/TFMessage, map -> chaser at the odometry rate
+TF_STATIC_TOPIC = '/tf_static'         # tf2_msgs/TFMessage, latched map -> dock, map -> targets
 
 GLOBAL_TOPICS = (CLOCK_TOPIC, DIAGNOSTICS_TOPIC)  # absolute in every node (ROS conventions)
 
@@ -46,6 +49,8 @@ TOPIC_TYPES = {
     MISSION_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
     NMPC_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
     CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+    TF_TOPIC: 'tf2_msgs/msg/TFMessage',
+    TF_STATIC_TOPIC: 'tf2_msgs/msg/TFMessage',
 }
 
 # The nodes of the graph that consume each stream (node names, relative to the namespace the

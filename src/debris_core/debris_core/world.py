@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from debris_core.checks import is_frame_id
 from debris_core.config import ConfigError
 from debris_core.dynamics import SUPPORTED_DIMS
 
@@ -92,8 +93,9 @@ def parse_world(data: Any, source: str = '<world>') -> World:
             raise fail(key, 'missing required key')
 
     frame_id = data.get('frame_id', 'map')
-    if not isinstance(frame_id, str) or not frame_id:
-        raise fail('frame_id', 'must be a non-empty string')
+    if not is_frame_id(frame_id):
+        raise fail('frame_id', f'must be a frame name (non-empty, no leading /, no spaces), '
+                               f'got {frame_id!r}')
 
     dock = _point(data['dock'], 'dock', fail)
     dim = dock.shape[0]

@@ -28,6 +28,14 @@ STREAM_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 10)
 SENSOR_QOS = _profile(ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE, 10)
 # /clock as rclpy's TimeSource subscribes to it (best effort, depth 1) matches a reliable writer.
 CLOCK_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 1)
+# TF as tf2_ros broadcasts it (tf2_ros/qos.hpp, Jazzy): /tf as DynamicBroadcasterQoS (reliable,
+# volatile, depth 100), /tf_static as StaticBroadcasterQoS (reliable, transient_local, depth 1:
+# one message holding every static transform). tf2's listeners subscribe with depth 100
+# (StaticListenerQoS: transient_local).
+TF_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 100)
+TF_STATIC_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL, 1)
+TF_STATIC_LISTENER_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL,
+                                  100)
 
 
 def odom_qos(reliability: str) -> QoSProfile:

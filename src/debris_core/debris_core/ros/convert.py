@@ -9,7 +9,7 @@ from typing import Mapping
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import AccelStamped, Pose, PoseArray, PoseStamped
+from geometry_msgs.msg import AccelStamped, Pose, PoseArray, PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from visualization_msgs.msg import Marker, MarkerArray
@@ -52,6 +52,23 @@ def odom_msg(x: np.ndarray, dim: int, stamp: Time, frame_id: str,
     msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = px, py, pz
     msg.pose.pose.orientation.w = 1.0
     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = vx, vy, vz
+    return msg
+
+
+def transform_msg(position: np.ndarray, stamp: Time, frame_id: str,
+                  child_frame_id: str) -> TransformStamped:
+    """Build the transform ``frame_id -> child_frame_id`` of a position (m; no rotation).
+
+    The translation is the position of the child frame's origin in ``frame_id``, the values
+    the odometry carries (tf2_msgs/TFMessage holds a list of these).
+    """
+    msg = TransformStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    t = msg.transform.translation
+    t.x, t.y, t.z = xyz(position)
+    msg.transform.rotation.w = 1.0
     return msg
 
 
