@@ -8,6 +8,9 @@
 # replaced by this machine's: the Python headers and the NumPy headers of the Python found
 # by FindPython3. Directories that exist are left alone (a no-op on a regular ROS install).
 include_guard(GLOBAL)
+if(CMAKE_VERSION VERSION_LESS 3.21)  # DEFER (3.19), the IMPORTED_TARGETS property (3.21)
+  message(FATAL_ERROR "${CMAKE_CURRENT_LIST_FILE} needs CMake >= 3.21, found ${CMAKE_VERSION}")
+endif()
 
 function(_wheel_python_includes_fix)
   get_directory_property(_targets DIRECTORY "${CMAKE_SOURCE_DIR}" IMPORTED_TARGETS)

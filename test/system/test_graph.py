@@ -20,6 +20,7 @@ from debris_bringup.launcher import main as mission_main
 from debris_bringup.processes import executable
 from debris_core.world import load_world
 from debris_eval.headless import flight_metrics, fly_mission, load_mission_params
+from debris_testing.bags import transforms
 from debris_testing.worlds import SMALL_3D_WORLD, SMALL_WORLD, write_world
 
 COMPARED = ('success', 'targets_visited', 'targets_total', 'collisions', 'legs_planned',
@@ -66,14 +67,6 @@ def test_small_mission_succeeds_and_metrics_say_so(two_runs):
     assert metrics['returned_to_dock'] is True
     assert metrics['collisions'] == 0 and metrics['min_clearance_m'] > 0.0
     assert (runs[0] / 'trajectory.png').stat().st_size > 10_000
-
-
-def transforms(bag_dir: Path, topic: str) -> list:
-    """Every TransformStamped recorded on ``topic`` (/tf or /tf_static), in order."""
-    with open(next(bag_dir.glob('*.mcap')), 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        return [t for _, _, _, msg in reader.iter_decoded_messages(topics=[topic])
-                for t in msg.transforms]
 
 
 def test_bag_holds_every_topic_of_the_contract_and_decodes(two_runs):

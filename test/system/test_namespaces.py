@@ -1,4 +1,5 @@
 """Two chasers in two namespaces on one domain: each its own world; neither hears the other."""
+from pathlib import Path
 import subprocess
 import sys
 
@@ -7,6 +8,7 @@ import yaml
 
 from debris_analysis.recording import load_recording
 from debris_bringup.params import topic_names
+from debris_testing.bags import transforms
 from debris_testing.worlds import SMALL_WORLD, write_world
 
 MIRRORED = dict(SMALL_WORLD, targets=[{'name': 'A', 'position': [-2.5, 0.6]},
@@ -15,6 +17,11 @@ MIRRORED = dict(SMALL_WORLD, targets=[{'name': 'A', 'position': [-2.5, 0.6]},
                            {'name': 'Y', 'position': [-2.2, 1.6], 'radius': 0.3}])
 MISSION_TIMEOUT_S = 300
 DEADLINE_S = 600  # s, wall: both missions in parallel on 2 cores
+
+
+def frame_pairs(bag_dir: Path, topic: str) -> set[tuple[str, str]]:
+    """The (parent, child) frames of the transforms recorded on ``topic``."""
+    return {(t.header.frame_id, t.child_frame_id) for t in transforms(bag_dir, topic)}
 
 
 def test_two_chasers_in_two_namespaces_share_a_domain(tmp_path):
@@ -38,6 +45,10 @@ def test_two_chasers_in_two_namespaces_share_a_domain(tmp_path):
         recorded = [t['topic_metadata']['name']
                     for t in meta['rosbag2_bagfile_information']['topics_with_message_count']]
         assert recorded and all(name.startswith(ns + '/') for name in recorded), recorded
+        # a TF tree per namespace, with the frame names of the root namespace
+        assert frame_pairs(run_dir / 'bag', f'{ns}/tf') == {('map', 'chaser')}
+        assert frame_pairs(run_dir / 'bag', f'{ns}/tf_static') == {
+            ('map', 'dock'), *(('map', t['name']) for t in world['targets'])}
         # the run's own world and only its own odometry: the other chaser flies mirrored
         rec = load_recording(run_dir / 'bag', topic_names({}, ns))
         expected = np.array([t['position'] for t in world['targets']])

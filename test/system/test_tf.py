@@ -33,6 +33,7 @@ STOCK_TFMESSAGE_HASH = 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22
 N_SAMPLES = 40              # odometry samples (stamps) compared
 COMMAND = (0.05, -0.02)     # m/s^2: the chaser accelerates, every sample is a new position
 START = [0.5, -0.25]        # m, the simulator's initial position
+LISTENER = 'tf_listener_test'  # the test's node: the lockstep simulator awaits it by name
 
 
 def start(package: str, name: str, log: Path, domain: int, *params: str) -> subprocess.Popen:
@@ -98,7 +99,8 @@ def graph(tmp_path, ros_domain):
         assert procs[0].poll() is None, queue_log.read_text()
         sim_log = tmp_path / 'sim.log'
         yield procs, queue_log, sim_log, lambda: procs.append(start(
-            'chaser_sim', 'sim_node', sim_log, ros_domain, 'min_odom_subscribers:=1',
+            'chaser_sim', 'sim_node', sim_log, ros_domain, 'await_consumers:=false',
+            f'await_nodes:=[{LISTENER}]',
             f'initial_position:=[{START[0]}, {START[1]}]'))
     finally:
         stop(procs)
@@ -106,7 +108,7 @@ def graph(tmp_path, ros_domain):
 
 def test_tf_and_latched_tf_static_reach_another_process(graph):
     procs, queue_log, sim_log, start_sim = graph
-    node = rclpy.create_node('tf_listener_test')
+    node = rclpy.create_node(LISTENER)
     listener = Listener(node)
     listener.listen_static()        # after the queue published: latched delivery
     start_sim()
