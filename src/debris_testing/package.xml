@@ -3,7 +3,7 @@
 <package format="3">
   <name>debris_testing</name>
   <version>0.1.0</version>
-  <description>Test support: the stand-in flight computer node (own plant, noisy navigation output, thruster commands), the recorder started as a process, an rclpy context and a polling helper for fixtures, and shared test worlds.</description>
+  <description>Test support: the stand-in flight computer node (own plant, noisy navigation output, thruster commands), the recorder started as a process, an rclpy context and a polling helper for fixtures, a Foxglove WebSocket client, and shared test worlds.</description>
   <maintainer email="maintainers@debris-gnc.org">Debris GNC maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -16,6 +16,8 @@
   <exec_depend>debris_bag</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-protobuf</exec_depend>
+  <exec_depend>python3-websockets</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>ament_flake8</test_depend>
