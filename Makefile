@@ -12,6 +12,7 @@ ENV := source scripts/env.sh &&
 WORLD ?= config/default_world.yaml
 PARAMS ?= config/mission.yaml
 MISSION_ARGS ?=
+VIEW ?=
 
 .PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign clean
 
@@ -29,7 +30,8 @@ $(BUILD_STAMP): $(STAMP) $(SOURCES)
 	touch $@
 
 mission: build
-	$(ENV) python -m debris_bringup.launcher --world $(WORLD) --params $(PARAMS) $(MISSION_ARGS)
+	$(ENV) python -m debris_bringup.launcher --world $(WORLD) --params $(PARAMS) \
+	    $(if $(VIEW),--view) $(MISSION_ARGS)
 
 # The three levels of test/ (unit: the cores, node: one node in-process, system: processes).
 test: build

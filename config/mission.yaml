@@ -71,3 +71,9 @@ nmpc_controller:
 recorder:
   ros__parameters:
     compression: zstd
+
+live_view:                    # only with `make mission VIEW=1` / `mission --view` (debris_viz)
+  ros__parameters:
+    port: 8765                # Foxglove: Open connection -> ws://localhost:8765
+    scene_rate_hz: 10.0       # Hz wall, at most this often per channel
+    trail_spacing_m: 0.05     # m between the flown trail's points

@@ -1,8 +1,10 @@
-"""The live view node in its own process, in a namespace, seen by a Foxglove WebSocket client.
+"""The live view seen by a Foxglove WebSocket client: in a mission, and against a stand-in.
 
-The test publishes the contract's topics under ``/c1`` (the small world, a leg, the mission
-status, a flight along the leg with the NMPC's statuses) and connects as Foxglove does:
-the advertised channels and schemas, then the decoded scene and status records.
+The mission test flies the small world with ``mission --view`` and connects as Foxglove does
+while it flies: the scene and the chaser's pose arrive and match the recording. The node test
+starts the live view alone in ``/c1`` and publishes the contract's topics itself (the small
+world, a leg, the mission status, a flight along the leg with the NMPC's statuses): the
+advertised channels and schemas, then the decoded scene and status records, exactly.
 """
 import dataclasses
 import os
@@ -19,18 +21,24 @@ import numpy as np
 import pytest
 import rclpy
 from visualization_msgs.msg import MarkerArray
+import yaml
 
+from debris_analysis.recording import load_recording
+from debris_bringup.config_files import config_file
 from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_core.status import MissionStatus, NmpcStatus
 from debris_testing.fixtures import wait_for
 from debris_testing.foxglove_client import FoxgloveClient
-from debris_testing.worlds import small_world
+from debris_testing.worlds import SMALL_WORLD, small_world, write_world
 from debris_viz import scene
 
 NAMESPACE = '/c1'
 STOP_S = 15.0  # s, wall: deadline for the node to exit after SIGINT
 ADDRESS = re.compile(r'live view on (ws://[\d.]+:\d+)')
+MISSION_TIMEOUT_S = 300  # s, wall: the launcher's limit for the small mission
+VIEW_DEADLINE_S = 120.0  # s, wall: bound for the live view to come up and serve (2 cores)
+LAUNCHER_ADDRESS = re.compile(r'^live view: (ws://[\d.]+:\d+)', re.MULTILINE)
 EXPECTED = {scene.WORLD_CHANNEL: ('protobuf', 'foxglove.SceneUpdate'),
             scene.PATH_CHANNEL: ('protobuf', 'foxglove.SceneUpdate'),
             scene.TRAIL_CHANNEL: ('protobuf', 'foxglove.SceneUpdate'),
@@ -102,6 +110,63 @@ class _Graph:
 
 def _ids(update) -> dict:
     return {e.id: e for e in update.entities} if update is not None else {}
+
+
+def test_foxglove_sees_a_mission_fly(ros_domain, tmp_path):
+    """``mission --view``: a client connecting mid-flight gets the world and the chaser."""
+    world_file = write_world(SMALL_WORLD, tmp_path / 'world.yaml')
+    params = yaml.safe_load(config_file('mission.yaml').read_text())
+    params['live_view']['ros__parameters']['port'] = 0  # a free port: the launcher prints it
+    params_file = tmp_path / 'mission.yaml'
+    params_file.write_text(yaml.safe_dump(params))
+    run_dir, log = tmp_path / 'run', tmp_path / 'mission.log'
+    with open(log, 'wb') as out:
+        proc = subprocess.Popen(
+            [sys.executable, '-m', 'debris_bringup.launcher', '--world', str(world_file),
+             '--params', str(params_file), '--run-dir', str(run_dir), '--view', '--no-plot',
+             '--timeout', str(MISSION_TIMEOUT_S)],
+            stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            env=dict(os.environ, ROS_DOMAIN_ID=str(ros_domain)))
+    try:
+        url = wait_for(lambda: LAUNCHER_ADDRESS.search(log.read_text()),
+                       'the live view address from the launcher', VIEW_DEADLINE_S).group(1)
+        with FoxgloveClient(url) as client:
+            wait_for(lambda: set(EXPECTED) <= set(client.channels), 'the advertised channels',
+                     VIEW_DEADLINE_S, step=client.poll)
+            client.subscribe(sorted(EXPECTED))
+
+            def scene_and_pose():
+                world = _ids(client.latest(scene.WORLD_CHANNEL))
+                return ('obstacles' in world and 'targets' in world
+                        and client.latest(scene.CHASER_CHANNEL) is not None
+                        and client.latest(scene.TF_CHANNEL) is not None
+                        and (client.latest(scene.MISSION_STATUS_CHANNEL) or {}).get(
+                            'state') == topics.STATE_EXECUTING)
+
+            wait_for(scene_and_pose, 'the scene and the chaser in flight', VIEW_DEADLINE_S,
+                     step=client.poll)
+        world = _ids(client.latest(scene.WORLD_CHANNEL))
+        tfs = [(r.log_time_ns, r.message.transforms[0])
+               for r in client.received[scene.TF_CHANNEL]]
+        chasers = [r.message.entities[0] for r in client.received[scene.CHASER_CHANNEL]]
+        mission = client.latest(scene.MISSION_STATUS_CHANNEL)
+        assert proc.wait(timeout=MISSION_TIMEOUT_S + 60) == 0, log.read_text()
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=STOP_S * 3)
+    assert [[s.pose.position.x, s.pose.position.y] for s in world['obstacles'].spheres] == \
+        [o['position'] for o in SMALL_WORLD['obstacles']]
+    assert [t.text for t in world['targets'].texts] == ['dock', '1', '2']
+    assert mission['targets_total'] == 2 and mission['legs_total'] == 3
+    # the pose shown is the recorded odometry at the stamp it carries (map -> chaser)
+    rec = load_recording(run_dir / 'bag')
+    odom_ns = np.round(rec.odom_t * 1e9).astype(np.int64)
+    for stamp_ns, tf in tfs:
+        assert (tf.parent_frame_id, tf.child_frame_id) == ('map', 'chaser')
+        k, = np.flatnonzero(odom_ns == stamp_ns)
+        assert [tf.translation.x, tf.translation.y, tf.translation.z] == rec.odom_p[k].tolist()
+    assert all(c.id == 'chaser' for c in chasers)
 
 
 def test_foxglove_sees_the_graph_in_a_namespace(ros_domain, tmp_path):

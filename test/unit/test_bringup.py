@@ -38,6 +38,23 @@ def test_without_recording_nothing_awaits_a_recorder(tmp_path):
     assert all('await_nodes' not in body['ros__parameters'] for body in content.values())
 
 
+def test_the_live_view_is_an_option_after_the_recorder_with_the_graphs_rules(tmp_path):
+    world = write_world(SMALL_WORLD, tmp_path / 'w.yaml')
+    user = load_params(config_file('mission.yaml'))
+    remaps = parse_remaps(['/chaser/odom:=/fc/nav/odom'])
+    plain_content, plain = describe_graph(world, user, tmp_path / 'p.yaml', tmp_path / 'bag',
+                                          remaps=remaps)
+    content, specs = describe_graph(world, user, tmp_path / 'p.yaml', tmp_path / 'bag',
+                                    namespace='/c1', remaps=remaps, view=True)
+    assert 'live_view' not in [s.name for s in plain] + list(plain_content)  # the default
+    view = specs[1]
+    assert (view.package, view.executable, view.name) == ('debris_viz', 'live_view',
+                                                          'live_view')
+    assert [s.name for s in specs[2:]] == [s.name for s in plain[1:]]
+    assert {'__ns:=/c1', 'chaser/odom:=/fc/nav/odom'} <= set(view.ros_arguments)
+    assert content['/c1/live_view']['ros__parameters']['port'] > 0   # config/mission.yaml
+
+
 def test_a_bad_world_is_one_config_error(tmp_path):
     bad = write_world(dict(SMALL_WORLD, dock=[0.0]), tmp_path / 'bad.yaml')
     with pytest.raises(ValueError, match='dock'):
@@ -79,15 +96,27 @@ def test_the_launch_file_adapts_the_description(tmp_path, monkeypatch):
     description = runpy.run_path(str(launch_file))['generate_launch_description']()
     declared, opaque = description.args[0][:-1], description.args[0][-1]
     assert {d.args[0] for d in declared} == {'world', 'params', 'no_sim', 'sim_time', 'record',
-                                             'run_dir', 'namespace', 'remaps'}
+                                             'run_dir', 'namespace', 'remaps', 'view'}
     context = {'world': str(write_world(SMALL_WORLD, tmp_path / 'w.yaml')), 'params': '',
                'no_sim': 'false', 'sim_time': 'false', 'record': 'true',
                'run_dir': str(tmp_path / 'run'), 'namespace': '/',
-               'remaps': '/chaser/odom:=/x/odom'}
+               'remaps': '/chaser/odom:=/x/odom', 'view': 'true'}
     nodes = opaque.kwargs['function'](context)
     _, specs = describe_graph(Path(context['world']), load_params(config_file('mission.yaml')),
                               tmp_path / 'run' / 'params.yaml', tmp_path / 'run' / 'bag',
-                              remaps=parse_remaps(['/chaser/odom:=/x/odom']))
+                              remaps=parse_remaps(['/chaser/odom:=/x/odom']), view=True)
     assert [(n.kwargs['package'], n.kwargs['executable'], n.kwargs['ros_arguments'])
             for n in nodes] == [(s.package, s.executable, list(s.ros_arguments)) for s in specs]
     assert (tmp_path / 'run' / 'params.yaml').exists()
+
+
+def test_view_without_the_foxglove_sdk_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    from debris_bringup import launcher
+    find_spec = launcher.importlib.util.find_spec
+    monkeypatch.setattr(launcher.importlib.util, 'find_spec',
+                        lambda name, *a: None if name == 'foxglove' else find_spec(name, *a))
+    world = write_world(SMALL_WORLD, tmp_path / 'w.yaml')
+    code = launcher.main(['--world', str(world), '--run-dir', str(tmp_path / 'run'), '--view'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and 'pip install foxglove-sdk' in err[0]
+    assert not (tmp_path / 'run').exists()  # nothing started

@@ -25,6 +25,9 @@ Two modes:
 
 ``--respawn NODE`` restarts a graph process that dies (same command, at most
 ``MAX_RESPAWNS`` times), as a supervisor on a vehicle would. The recorder runs in both modes.
+``--view`` also starts the live view (``debris_viz live_view``: the run in Foxglove on
+``ws://localhost:8765``, section ``live_view`` of the parameter file); without it nothing of
+the run depends on the live view or the Foxglove SDK.
 
 It exits 0 only if every target was visited, the chaser is back at the dock and nothing
 collided; 1 if the mission failed; 2 on bad input (world or parameter file, arguments).
@@ -37,8 +40,10 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import importlib.util
 import json
 from pathlib import Path
+import re
 import signal
 import sys
 import threading
@@ -55,7 +60,8 @@ from debris_bringup.config_files import (config_file, ConfigNotInstalledError, D
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
 from debris_bringup.params import (check_mode_params, check_namespace, describe_graph,
                                    EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, load_params,
-                                   parse_remaps, RECORDER, SIMULATOR, topic_names, UserError)
+                                   parse_remaps, RECORDER, SIMULATOR, topic_names, UserError,
+                                   VIEWER)
 from debris_bringup.processes import Graph
 from debris_core import topics
 from debris_core.ros import contract
@@ -64,6 +70,7 @@ from debris_core.config import ConfigError
 
 MAX_RESPAWNS = 3     # restarts of one --respawn process per run
 CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present) in FC runs
+VIEW_ADDRESS = re.compile(r'live view on (ws://\S+)')  # the line the live view logs
 
 
 class StatusMonitor(Node):
@@ -102,8 +109,10 @@ def run(args: argparse.Namespace) -> int:
     params_file = run_dir / 'params.yaml'
     params, specs = describe_graph(Path(args.world), user_params, params_file, bag_dir,
                                    simulator=simulator, sim_time=args.clock == 'sim',
-                                   namespace=namespace, remaps=remaps)
+                                   namespace=namespace, remaps=remaps, view=args.view)
     nodes = [s.name for s in specs if s.name != RECORDER[2]]
+    if args.view:
+        check_view()
     for name in args.respawn:
         if name not in nodes:
             raise UserError(f'--respawn {name}: not a node of this run (nodes: '
@@ -145,14 +154,34 @@ def run(args: argparse.Namespace) -> int:
                   a_max=a_max)
 
 
+def check_view() -> None:
+    """The live view can start: the Foxglove SDK is installed (its executable: at start)."""
+    if importlib.util.find_spec('foxglove') is None:
+        raise UserError('--view: the Foxglove SDK is not installed (pip install foxglove-sdk, '
+                        'pinned in requirements.txt)')
+
+
+def announce_view(logs: Path) -> bool:
+    """Print the live view's address once it has logged it; return whether it has."""
+    log = logs / f'{VIEWER[2]}.log'
+    match = VIEW_ADDRESS.search(log.read_text(errors='replace')) if log.exists() else None
+    if match:
+        print(f'live view: {match.group(1)} (Foxglove: Open connection -> Foxglove '
+              f'WebSocket)', flush=True)
+    return match is not None
+
+
 def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, simulator: bool,
               deadline: float) -> str:
     """Follow the mission until it ends, a process dies for good or the deadline passes."""
     visited, t_first = -1, None
     clock_checked = simulator
     clock_check_at = time.monotonic() + CLOCK_CHECK_S
+    view_pending = args.view
     while time.monotonic() < deadline:
         rclpy.spin_once(monitor, timeout_sec=0.2)
+        if view_pending:
+            view_pending = not announce_view(graph.logs)
         for name, code in graph.dead():
             detail = graph.last_line(name)
             if code == EXIT_BAD_INPUT:
@@ -251,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
                              'topics, nodes, /clock and recording; two chasers share a domain')
     parser.add_argument('--respawn', action='append', default=[], metavar='NODE',
                         help='restart this graph node if its process dies (repeatable)')
+    parser.add_argument('--view', action='store_true',
+                        help='serve the run live to Foxglove (debris_viz live_view, default '
+                             'ws://localhost:8765; section live_view of the parameter file)')
     parser.add_argument('--no-plot', dest='no_plot', action='store_true',
                         help='do not draw trajectory.png (metrics only)')
     args = parser.parse_args(argv)

@@ -36,9 +36,12 @@ GRAPH = (
 
 SIMULATOR = 'chaser_sim'
 
+# The live view (optional: `mission --view`, `view:=true`): it only listens, nothing awaits it.
+VIEWER = ('debris_viz', 'live_view', 'live_view')
+
 SIM_TIME_NODES = ('debris_queue', 'apf_planner', 'nmpc_controller')
 
-KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], '/**'}
+KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], VIEWER[2], '/**'}
 
 # Nothing published before the recorder hears it: the publishers of the graph's streams
 # await it by name (their start gates await the contract's consumers anyway).
@@ -244,15 +247,16 @@ class NodeSpec:
 
 def describe_graph(world_file: Path, user: dict, params_file: Path, bag_dir: Path, *,
                    simulator: bool = True, sim_time: bool = True, namespace: str = '/',
-                   remaps: dict[str, str] | None = None,
-                   record: bool = True) -> tuple[dict, list[NodeSpec]]:
+                   remaps: dict[str, str] | None = None, record: bool = True,
+                   view: bool = False) -> tuple[dict, list[NodeSpec]]:
     """The graph of one run: its parameter file's content and its nodes in start order.
 
     The one description the launcher starts and ``launch/mission.launch.py`` adapts: the
     world file (validated) gives the dimension and the dock, the mode the simulator and the
     clock, ``namespace`` and ``remaps`` the rules of every node, ``record`` the recorder
-    (started first, awaited by the streams' publishers). ``params_file`` is where the caller
-    writes the returned content.
+    (started first, awaited by the streams' publishers), ``view`` the live view (next, so its
+    trail starts with the first odometry; nothing awaits it). ``params_file`` is where the
+    caller writes the returned content.
     """
     world = load_world(world_file)
     params = mission_params(user, Path(world_file), world.dim, list(world.dock), bag_dir,
@@ -263,12 +267,17 @@ def describe_graph(world_file: Path, user: dict, params_file: Path, bag_dir: Pat
             body = params.get(name, {}).get('ros__parameters', {})
             if body.get('await_nodes') == list(AWAITED_BY_STREAMS):
                 body.pop('await_nodes')
+    if not view:  # the file holds the sections of the nodes that run
+        params.pop(VIEWER[2], None)
     remaps = dict(remaps or {})
     common = ('--params-file', str(params_file))
     specs = []
     if record:
         specs.append(NodeSpec(*RECORDER, ros_arguments=common + tuple(
             node_arguments(namespace, remaps, remap=False))))
+    if view:  # it hears the graph's (remapped) names, as the graph's nodes do
+        specs.append(NodeSpec(*VIEWER, ros_arguments=common + tuple(
+            node_arguments(namespace, remaps))))
     for package, exe, name in graph_nodes(simulator):
         specs.append(NodeSpec(package, exe, name, ros_arguments=common + tuple(
             node_arguments(namespace, remaps))))

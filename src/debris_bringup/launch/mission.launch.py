@@ -11,7 +11,9 @@ BLAS thread). Arguments:
 * ``record`` (``true``): the recorder, first, into ``run_dir``/bag; ``run_dir`` (default
   ``runs/<timestamp>``);
 * ``namespace`` (``/``): the whole graph under it; ``remaps``: ``FROM:=TO`` rules separated by
-  spaces (FROM a topic of the contract, e.g. ``/chaser/odom:=/fc/nav/odom``).
+  spaces (FROM a topic of the contract, e.g. ``/chaser/odom:=/fc/nav/odom``);
+* ``view`` (``false``): also the live view (``debris_viz live_view``, Foxglove on
+  ``ws://localhost:8765``; needs ``pip install foxglove-sdk``).
 
 The launcher (``ros2 run debris_bringup mission``) adds what a launch file does not: the
 supervision (the outcome, respawns) and the metrics of the recording; analyse a launched
@@ -37,7 +39,7 @@ TRUE = ('true', '1', 'yes')
 def _nodes(context):
     arg = {name: LaunchConfiguration(name).perform(context) for name in
            ('world', 'params', 'no_sim', 'sim_time', 'record', 'run_dir', 'namespace',
-            'remaps')}
+            'remaps', 'view')}
     simulator = arg['no_sim'].lower() not in TRUE
     params_path = Path(arg['params'] or config_file(
         MISSION_PARAMS if simulator else FLIGHT_COMPUTER_PARAMS))
@@ -53,7 +55,8 @@ def _nodes(context):
         sim_time=simulator or arg['sim_time'].lower() in TRUE,
         namespace=check_namespace(arg['namespace'] or '/'),
         remaps=parse_remaps(arg['remaps'].split()),
-        record=arg['record'].lower() in TRUE)
+        record=arg['record'].lower() in TRUE,
+        view=arg['view'].lower() in TRUE)
     params_file.write_text(yaml.safe_dump(content, sort_keys=True), encoding='utf-8')
     return [Node(package=s.package, executable=s.executable, output='screen',
                  ros_arguments=list(s.ros_arguments), additional_env=dict(s.env))
@@ -63,7 +66,8 @@ def _nodes(context):
 def generate_launch_description() -> LaunchDescription:
     """The launch arguments (module docstring) and the graph's nodes."""
     defaults = {'world': '', 'params': '', 'no_sim': 'false', 'sim_time': 'false',
-                'record': 'true', 'run_dir': '', 'namespace': '/', 'remaps': ''}
+                'record': 'true', 'run_dir': '', 'namespace': '/', 'remaps': '',
+                'view': 'false'}
     return LaunchDescription(
         [DeclareLaunchArgument(name, default_value=value) for name, value in defaults.items()]
         + [OpaqueFunction(function=_nodes)])

@@ -65,7 +65,7 @@ PD_KP = 1.0  # 1/s^2, PD tracker position gain (natural frequency 1 rad/s)
 PD_KD = 2.0  # 1/s, PD tracker velocity gain (critical damping)
 # Sections of a parameter file: the graph nodes' (read) and the recorder's (not used here).
 NODE_SECTIONS = ('chaser_sim', 'debris_queue', 'apf_planner', 'nmpc_controller')
-OTHER_SECTIONS = ('recorder',)
+OTHER_SECTIONS = ('recorder', 'live_view')
 # Node parameters the launcher derives from the world and the run (a parameter file that sets
 # them is refused by the launcher; the headless loop takes them from the world too).
 DERIVED = {'chaser_sim': ('dim', 'initial_position', 'initial_velocity'),
