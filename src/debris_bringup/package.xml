@@ -18,6 +18,8 @@
   <exec_depend>debris_queue</exec_depend>
   <exec_depend>apf_planner</exec_depend>
   <exec_depend>nmpc_controller</exec_depend>
+  <!-- started only on request: the launcher's view option, launch argument view:=true -->
+  <exec_depend>debris_viz</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- launch/mission.launch.py (ros2 launch on a stock Jazzy install; not on PyPI) -->
   <exec_depend>launch</exec_depend>
