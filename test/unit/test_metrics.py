@@ -503,6 +503,22 @@ def test_a_pause_of_the_publishers_is_not_a_recording_loss(tmp_path):
                        and 1.5 <= _stamp_s(msg) < 3.5)]
     m = compute_metrics(write_mission(tmp_path / 'restart', restart))
     assert m['recording_problems'] == [] and m['recording_complete'] is True
+    # a free-running navigation source: the planner and the NMPC waited for their consumers
+    # until 1.0 s, then counted from 1; the same bag without their first sent statuses is not
+    late = [(log_t, topic, msg) for log_t, topic, msg in line_events(lambda i: i - 9)
+            if not (topic in ('/chaser/accel_cmd', '/nmpc/status', '/mission/status')
+                    and _stamp_s(msg) - (0.5 if topic == '/mission/status' else 0) < 0.95)]
+    sent = [msg for _, name, msg in late if name == '/mission/status']
+    for seq, msg in enumerate(sent, start=1):
+        next(kv for kv in msg.status[0].values if kv.key == 'seq').value = str(seq)
+    bag = write_mission(tmp_path / 'late', late)
+    assert compute_metrics(bag)['recording_problems'] == []
+    cut = _without(bag, tmp_path / 'cut', lambda topic, _, msg:
+                   topic in ('/chaser/accel_cmd', '/nmpc/status', '/mission/status')
+                   and _stamp_s(msg) - (0.5 if topic == '/mission/status' else 0) < 1.25)
+    assert compute_metrics(cut)['recording_problems'] == [
+        'mission statuses: the first 3 not recorded (the first recorded is seq 4)',
+        'NMPC statuses: the first 3 not recorded (the first recorded is seq 4)']
 
 
 def test_lost_commands_nmpc_statuses_and_odometry_are_found_by_their_publishers_counts(

@@ -208,7 +208,7 @@ def recording_problems(rec: Recording, t_end: float | None = None) -> list[str]:
         problems.append('no /mission/status message')
     else:
         problems += _coverage('mission statuses', status_t, float(rec.odom_t[0]), end,
-                              odom_period, gaps=mission_seq is None)
+                              odom_period, counted=mission_seq is not None)
         problems += mission_seq or []
         problems += _unrecorded_odometry(rec, status_t, end)
     planned = [_stamp_value_ns(s.values, 'path_stamp') for s in rec.mission]
@@ -221,7 +221,7 @@ def recording_problems(rec: Recording, t_end: float | None = None) -> list[str]:
             nmpc_seq = _sequence_problems('NMPC statuses', rec.nmpc) if rec.nmpc else None
             period = float(np.median(np.diff(rec.cmd_t))) if len(rec.cmd_t) > 1 else 0.0
             problems += _coverage('commands', rec.cmd_t, first_leg, end, period,
-                                  gaps=nmpc_seq is None)
+                                  counted=nmpc_seq is not None)
             if nmpc_seq is not None:
                 problems += nmpc_seq + _unrecorded_commands(rec, end)
     return problems
@@ -232,6 +232,10 @@ def _sequence_problems(what: str, samples: list[StatusSample]) -> list[str] | No
     seqs = [_stamp_value_ns(s.values, 'seq') for s in sorted(samples, key=lambda s: s.log_ns)]
     if not seqs or any(q is None or q <= 0 for q in seqs):
         return None
+    out = []
+    if seqs[0] > 1:   # the publisher sent some before the first one recorded
+        out.append(f'{what}: the first {seqs[0] - 1} not recorded (the first recorded is seq '
+                   f'{seqs[0]})')
     lost, first_at = 0, None
     for k in range(1, len(seqs)):
         jump = seqs[k] - seqs[k - 1] - 1
@@ -239,9 +243,9 @@ def _sequence_problems(what: str, samples: list[StatusSample]) -> list[str] | No
             lost += jump
             first_at = seqs[k - 1] if first_at is None else first_at
     if lost:
-        return [f'{what}: {lost} missing from the publishers\' sequence (first after '
-                f'seq {first_at})']
-    return []
+        out.append(f'{what}: {lost} missing from the publishers\' sequence (first after '
+                   f'seq {first_at})')
+    return out
 
 
 def _unrecorded_odometry(rec: Recording, status_t: np.ndarray, end: float) -> list[str]:
@@ -268,18 +272,19 @@ def _unrecorded_commands(rec: Recording, end: float) -> list[str]:
 
 
 def _coverage(what: str, stamps: np.ndarray, start: float, end: float,
-              period: float, gaps: bool = True) -> list[str]:
+              period: float, counted: bool = False) -> list[str]:
     """Problems of a stream that should cover [start, end] every ``period`` seconds.
 
-    ``gaps``: also report the longest hole inside (the rule for streams without ``seq``).
+    ``counted``: its publisher's ``seq`` shows the losses at the start and inside (a late
+    first message is then the publisher waiting, not a loss), so only the end is checked.
     """
     out = []
     late = max(LATE_PERIODS * period, 1e-9)
-    if stamps[0] > start + late:
+    if not counted and stamps[0] > start + late:
         out.append(f'{what} start at {stamps[0]:.2f} s, the span at {start:.2f} s '
                    f'({stamps[0] - start:.2f} s missing)')
     inside = stamps[stamps <= end + late]
-    if gaps and len(inside) > 1:
+    if not counted and len(inside) > 1:
         holes = np.diff(inside)
         k = int(np.argmax(holes))
         if holes[k] > max(GAP_PERIODS * period, MIN_GAP_S):
