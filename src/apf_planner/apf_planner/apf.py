@@ -58,6 +58,27 @@ The project's complete planner (:func:`plan_leg`)
    ``thin_distance`` to the previously kept one are dropped (the geometric convergence near
    the goal produces many sub-millimetre steps); the path ends exactly at the goal.
 
+Only the spheres that matter enter a leg's work (exact candidate filters, so the results are
+those of the computation over every sphere, to the last bit):
+
+* a descent step needs the spheres within the influence distance (and, for the step limit,
+  within ``max_step_length / SAFE_STEP_FRACTION``) of ``x``: from ``INDEX_MIN_SPHERES`` spheres
+  on, a ``scipy.spatial.cKDTree`` over the centres gives the spheres within that reach plus a
+  skin of ``VERLET_SKIN_M`` of a reference point, reused until ``x`` has moved half the skin
+  from it (a Verlet list); the hand-over test of a sub-leg likewise keeps the spheres near the
+  segment from the reference point to the next subgoal;
+* the escape graph is built lazily: the shortest route of length ``L`` only visits nodes
+  ``p`` with ``|p - start| + |p - goal| <= L`` (an ellipse with the leg's ends as foci), so
+  the graph holds only the nodes inside the ellipse of a length budget (first
+  ``ESCAPE_FIRST_DETOUR`` times the straight distance) and its edges are checked against the
+  spheres reaching into the ellipse only. A route no longer than the budget is the shortest
+  route of the complete graph (and A* returns the very same node sequence: the nodes left out
+  are never expanded); a longer route sets the budget to its length and the graph is rebuilt
+  once; no route doubles the budget, up to the ellipse that holds every node (the complete
+  graph, so an unreachable goal is still reported as before);
+* the path checks (clearance, verification) compute the exact minimum over the spheres that
+  can be nearer than an upper bound of it (the nearest centre of every path point).
+
 All positions are metres in one fixed frame (``map``), in 2D or 3D.
 """
 from __future__ import annotations
@@ -67,6 +88,7 @@ import math
 
 import networkx as nx
 import numpy as np
+from scipy.spatial import cKDTree
 
 from debris_core.checks import all_finite, check_obstacles, is_finite_real, is_positive_real
 from debris_core.config import setting
@@ -82,6 +104,14 @@ RING_GAP_M = 1e-3  # m, graph nodes lie this far outside the circumscribing ring
 PAIR_CHUNK = 4096  # node pairs per vectorized visibility check (bounds the memory)
 OSCILLATION_RATIO = 5.0  # stall window path length / stall_distance above this: oscillation
 BALANCE_RATIO = 0.1  # |grad U| below this fraction of |grad U_att|: stationary point
+INDEX_MIN_SPHERES = 24  # from this many spheres on, candidates come from a cKDTree (else all)
+VERLET_SKIN_M = 1.0  # m, a descent's candidates hold until x moves half this from their centre
+ESCAPE_FIRST_DETOUR = 1.2  # first escape graph: routes up to this times the straight distance
+ELLIPSE_SLACK = 1e-9  # relative and absolute (m) slack of the escape graph's node selection
+ROUTE_SLACK = 1e-12  # relative and absolute (m): a route this close to the budget is accepted
+FILTER_SLACK_M = 1e-9  # m, candidate filters keep spheres this much beyond their exact reach
+CLEARANCE_CHUNK = 32  # path points per bounding ball of the clearance's candidate query
+SEGMENT_SAMPLES = 64  # query points along a long segment at most (the candidate tube)
 
 
 @dataclass(frozen=True)
@@ -273,7 +303,7 @@ def plan_paper(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: 
         return ApfResult(start[None, :].copy(), False, blocked, 0, False,
                          _clearance(start[None, :], centers, radii))
     clip = cfg.max_step_length if cfg.paper_clip_step else math.inf
-    points, status, iters = _descend(start, goal, centers, radii, cfg, scaled=False,
+    points, status, iters = _descend(start, goal, _Spheres(centers, radii), cfg, scaled=False,
                                      safe=False, clip=clip, max_steps=cfg.max_steps,
                                      stall_exit=False)
     reached = status == 'reached'
@@ -305,48 +335,48 @@ def plan_leg(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np
     if blocked:
         return ApfResult(only_start, False, blocked, 0, False,
                          _clearance(only_start, centers, radii))
-    inflated = radii + margin
+    spheres = _Spheres(centers, radii)
+    inflated = spheres.with_radii(radii + margin)
 
-    points, status, iters = _descend(start, goal, centers, inflated, cfg,
+    points, status, iters = _descend(start, goal, inflated, cfg,
                                      scaled=cfg.goal_scaled_repulsion, safe=True,
                                      clip=cfg.max_step_length, max_steps=cfg.leg_max_steps,
                                      stall_exit=True)
     if status == 'reached':
         if np.linalg.norm(points[-1] - goal) > 0.0:
             points.append(goal.copy())
-        path = _verified(np.array(points), centers, radii, cfg)
+        path = _verified(np.array(points), spheres, cfg)
         if path is not None:
-            return ApfResult(path, True, '', iters, False, _clearance(path, centers, radii))
+            return ApfResult(path, True, '', iters, False, spheres.clearance(path))
         direct_failure = 'descent path failed the clearance check'
     else:
         direct_failure = _describe_failure(np.array(points), goal, status, cfg, centers,
-                                           inflated, scaled=cfg.goal_scaled_repulsion,
+                                           inflated.radii, scaled=cfg.goal_scaled_repulsion,
                                            max_steps=cfg.leg_max_steps)
     if cfg.escape == 'none':
         return ApfResult(only_start, False, direct_failure, iters, False,
                          _clearance(only_start, centers, radii), direct_failure)
 
-    route, n_nodes = _graph_route(start, goal, centers, inflated)
+    route, n_nodes = _graph_route(start, goal, inflated)
     if route is None:
         reason = (f'goal unreachable: no collision-free route from {_fmt(start)} to '
                   f'{_fmt(goal)} around the obstacles inflated by {margin:g} m '
                   f'(visibility graph of {n_nodes} nodes; plain descent: {direct_failure})')
         return ApfResult(only_start, False, reason, iters, False,
                          _clearance(only_start, centers, radii), direct_failure)
-    points, sub_iters = _follow_route(route, centers, inflated, cfg)
+    points, sub_iters = _follow_route(route, inflated, cfg)
     iters += sub_iters
-    path = _verified(np.array(points), centers, radii, cfg)
+    path = _verified(np.array(points), spheres, cfg)
     if path is None:  # APF sub-legs failed the final check: fly the graph route itself
         straight = [route[0]]
         for a, b in zip(route[:-1], route[1:]):
             straight.extend(_straight(a, b, cfg.max_step_length))
-        path = _verified(np.array(straight), centers, radii, cfg)
+        path = _verified(np.array(straight), spheres, cfg)
     if path is None:
         reason = 'internal error: the escape route failed the clearance check'
         return ApfResult(only_start, False, reason, iters, True,
                          _clearance(only_start, centers, radii), direct_failure)
-    return ApfResult(path, True, '', iters, True, _clearance(path, centers, radii),
-                     direct_failure)
+    return ApfResult(path, True, '', iters, True, spheres.clearance(path), direct_failure)
 
 
 def plan_legs(points: np.ndarray, centers: np.ndarray, radii: np.ndarray,
@@ -372,7 +402,7 @@ def path_clearance(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> 
     ``+inf`` without obstacles.
     """
     path, centers, radii = _check_path_args(path, centers, radii)
-    return _clearance(path, centers, radii)
+    return _Spheres(centers, radii).clearance(path)
 
 
 def path_is_clear(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
@@ -381,7 +411,7 @@ def path_is_clear(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
     if not is_finite_real(margin) or margin < 0.0:
         raise ValueError(f'margin must be a finite number >= 0 m, got {margin!r}')
     path, centers, radii = _check_path_args(path, centers, radii)
-    return bool(_clearance(path, centers, radii) >= margin)
+    return bool(_Spheres(centers, radii).clearance(path) >= margin)
 
 
 def thin_path(path: np.ndarray, min_distance: float) -> np.ndarray:
@@ -449,12 +479,16 @@ def _total_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.
 
 
 def _point_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
-                cfg: ApfConfig, scaled: bool) -> tuple[np.ndarray, float]:
+                cfg: ApfConfig, scaled: bool,
+                every: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, float]:
     """Total gradient at one point ``x`` outside every sphere and the smallest surface gap (m).
 
     The descent's inner loop: the same field as :func:`_total_grad` (equal to round-off),
     with one distance computation shared by the gradient and the free-ball radius, and only
-    the spheres within the influence distance entering the repulsion.
+    the spheres within the influence distance entering the repulsion. ``centers``, ``radii``
+    may be candidates (in index order) out of ``every`` (centres, radii of all spheres): every
+    sphere within the influence distance of ``x``; the gap is then exact where it is below
+    the candidates' reach (``inf`` without candidates).
     """
     attraction = 2.0 * (x - goal)
     if centers.shape[0] == 0:
@@ -464,6 +498,8 @@ def _point_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.
     d = dist_c - radii  # m, to the surfaces
     gap = float(d.min())
     if gap <= 0.0:  # on or inside a sphere: the general field (+inf potential, guarded)
+        if every is not None:
+            centers, radii = every
         return _total_grad(x, goal, centers, radii, cfg, scaled), gap
     influence = cfg.influence_distance
     active = d < influence
@@ -486,29 +522,36 @@ def _point_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.
 
 # ---------------------------------------------------------------- internals: descent
 
-def _descend(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
-             cfg: ApfConfig, *, scaled: bool, safe: bool, clip: float, max_steps: int,
-             stall_exit: bool,
+def _descend(start: np.ndarray, goal: np.ndarray, spheres: _Spheres, cfg: ApfConfig, *,
+             scaled: bool, safe: bool, clip: float, max_steps: int, stall_exit: bool,
              switch_to: np.ndarray | None = None) -> tuple[list[np.ndarray], str, int]:
-    """Gradient descent from ``start``; returns (points, status, steps).
+    """Gradient descent from ``start`` around ``spheres``; returns (points, status, steps).
 
     status: 'reached' (within goal_tolerance, goal not appended), 'switched' (the straight
     segment to ``switch_to`` is clear), 'stalled', 'limit' (max_steps), 'collided' (a step
     segment touched a sphere; only possible with ``safe=False``) or 'diverged' (non-finite).
+    Each step sees the candidate spheres of a :class:`_Local` list (the same steps as over
+    every sphere).
     """
     x = start.copy()
     points = [x]
     window = cfg.stall_window
-    tolerance, eps, obstacles = cfg.goal_tolerance, cfg.step_size, centers.shape[0] > 0
+    tolerance, eps, obstacles = cfg.goal_tolerance, cfg.step_size, spheres.n > 0
+    # the gradient needs the spheres within the influence distance; the step limit (safe
+    # steps) the gap wherever SAFE_STEP_FRACTION * gap < clip
+    reach = max(cfg.influence_distance, clip / SAFE_STEP_FRACTION if safe else 0.0)
+    local = _Local(spheres, reach, switch_to)
+    every = (spheres.centers, spheres.radii)
     for k in range(max_steps + 1):
         to_goal = x - goal
         if math.sqrt(float(to_goal @ to_goal)) < tolerance:
             return points, 'reached', k
-        if switch_to is not None and _segment_clear(x, switch_to, centers, radii):
+        local.move_to(x)
+        if switch_to is not None and _segment_clear(x, switch_to, *local.switch_spheres):
             return points, 'switched', k
         if k == max_steps:
             break
-        grad, gap = _point_grad(x, goal, centers, radii, cfg, scaled)
+        grad, gap = _point_grad(x, goal, *local.field_spheres, cfg, scaled, every)
         step = -eps * grad
         length = math.sqrt(float(step @ step))
         limit = clip
@@ -520,7 +563,7 @@ def _descend(start: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np
         if not all_finite(x_new):
             return points, 'diverged', k
         points.append(x_new)
-        if not safe and obstacles and not _segment_clear(x, x_new, centers, radii):
+        if not safe and obstacles and not _segment_clear(x, x_new, *local.step_spheres(x_new)):
             return points, 'collided', k + 1
         x = x_new
         if stall_exit and len(points) > window:
@@ -560,7 +603,7 @@ def _describe_failure(path: np.ndarray, goal: np.ndarray, status: str, cfg: ApfC
             f'goal and still moving')
 
 
-def _follow_route(route: list[np.ndarray], centers: np.ndarray, inflated: np.ndarray,
+def _follow_route(route: list[np.ndarray], inflated: _Spheres,
                   cfg: ApfConfig) -> tuple[list[np.ndarray], int]:
     """APF from subgoal to subgoal with hand-over and straight-segment fallback.
 
@@ -572,7 +615,7 @@ def _follow_route(route: list[np.ndarray], centers: np.ndarray, inflated: np.nda
     for i in range(1, len(route)):
         target = route[i]
         following = route[i + 1] if i + 1 < len(route) else None
-        sub, status, k = _descend(s, target, centers, inflated, cfg,
+        sub, status, k = _descend(s, target, inflated, cfg,
                                   scaled=cfg.goal_scaled_repulsion, safe=True,
                                   clip=cfg.max_step_length, max_steps=cfg.leg_max_steps,
                                   stall_exit=True, switch_to=following)
@@ -596,12 +639,11 @@ def _straight(a: np.ndarray, b: np.ndarray, spacing: float) -> list[np.ndarray]:
     return [a + (b - a) * (j / n) for j in range(1, n)] + [b.copy()]
 
 
-def _verified(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
-              cfg: ApfConfig) -> np.ndarray | None:
+def _verified(path: np.ndarray, spheres: _Spheres, cfg: ApfConfig) -> np.ndarray | None:
     """Thinned path if it clears the inflated spheres, else the raw one if it does, else None."""
     thinned = _thin(path, cfg.thin_distance)
     for candidate in (thinned, path):
-        if path_is_clear(candidate, centers, radii, cfg.safety_margin):
+        if spheres.clearance(candidate) >= cfg.safety_margin:
             return candidate
     return None
 
@@ -645,16 +687,59 @@ def _shell_directions(dim: int) -> tuple[np.ndarray, float]:
     return dirs, 1.0 / math.cos(theta)
 
 
-def _graph_route(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
-                 inflated: np.ndarray) -> tuple[list[np.ndarray] | None, int]:
-    """Shortest visibility-graph route start -> goal (list of points) and the node count."""
-    if _segment_clear(start, goal, centers, inflated):
+def _graph_route(start: np.ndarray, goal: np.ndarray,
+                 spheres: _Spheres) -> tuple[list[np.ndarray] | None, int]:
+    """Shortest visibility-graph route start -> goal (list of points) and the node count.
+
+    The graph over every inflated sphere (the complete graph) is built lazily, ellipse by
+    ellipse (see the module docstring): the route is the complete graph's A* route.
+    """
+    if _segment_clear(start, goal, *spheres.subset(spheres.near_segment(start, goal, 0.0))):
         return [start.copy(), goal.copy()], 2
+    centers, inflated = spheres.centers, spheres.radii
     dirs, scale = _shell_directions(start.shape[0])
-    ring = (centers[:, None, :] + (inflated * scale + RING_GAP_M)[:, None, None] * dirs)
-    ring = ring.reshape(-1, start.shape[0])
-    gaps = np.min(np.linalg.norm(ring[:, None, :] - centers, axis=-1) - inflated, axis=1)
-    nodes = np.vstack([start, goal, ring[gaps > 0.5 * RING_GAP_M]])
+    ring_radius = inflated * scale + RING_GAP_M  # m, the nodes' distance from their centre
+    foci = (np.linalg.norm(centers - start, axis=1)
+            + np.linalg.norm(centers - goal, axis=1))  # m, |c - start| + |c - goal|
+    complete = float(np.max(foci + 2.0 * ring_radius))  # this ellipse holds every node
+    budget = ESCAPE_FIRST_DETOUR * float(np.linalg.norm(goal - start))
+    while True:
+        if budget >= complete:
+            budget = math.inf
+        ids, nodes, length = _ellipse_route(start, goal, spheres, dirs, ring_radius, foci,
+                                            budget)
+        if ids is None and budget == math.inf:
+            return None, len(nodes)
+        if ids is not None and length <= budget * (1.0 + ROUTE_SLACK) + ROUTE_SLACK:
+            route = [nodes[k].copy() for k in ids]
+            route[0], route[-1] = start.copy(), goal.copy()
+            return route, len(nodes)
+        budget = length if ids is not None else 2.0 * budget
+
+
+def _ellipse_route(start: np.ndarray, goal: np.ndarray, spheres: _Spheres, dirs: np.ndarray,
+                   ring_radius: np.ndarray, foci: np.ndarray, budget: float):
+    """A* over the complete graph's nodes ``p`` with ``|p - start| + |p - goal| <= budget``.
+
+    Returns (node ids of the route or None, the nodes, the route's length in m). The nodes
+    keep the complete graph's order; an edge is checked against the spheres that reach into
+    the ellipse (every segment between two of its points lies inside it), a node against the
+    same spheres (a node inside the ellipse can only be near those).
+    """
+    centers, inflated = spheres.centers, spheres.radii
+    dim = start.shape[0]
+    limit = budget * (1.0 + ELLIPSE_SLACK) + ELLIPSE_SLACK
+    own = np.nonzero(foci - 2.0 * ring_radius <= limit)[0]  # spheres with nodes inside
+    ring = (centers[own][:, None, :] + ring_radius[own][:, None, None] * dirs).reshape(-1, dim)
+    inside = (np.linalg.norm(ring - start, axis=1) + np.linalg.norm(ring - goal, axis=1)
+              <= limit)
+    ring = ring[inside]
+    near = np.nonzero(foci - 2.0 * (inflated + RING_GAP_M) <= limit)[0]
+    near_c, near_r = centers[near], inflated[near]
+    if len(near):
+        gaps = np.min(np.linalg.norm(ring[:, None, :] - near_c, axis=-1) - near_r, axis=1)
+        ring = ring[gaps > 0.5 * RING_GAP_M]
+    nodes = np.vstack([start, goal, ring])
     n = len(nodes)
     ii, jj = np.triu_indices(n, k=1)
     graph = nx.Graph()
@@ -662,7 +747,7 @@ def _graph_route(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
     for lo in range(0, len(ii), PAIR_CHUNK):
         a_idx, b_idx = ii[lo:lo + PAIR_CHUNK], jj[lo:lo + PAIR_CHUNK]
         a, b = nodes[a_idx], nodes[b_idx]
-        clear = _pairs_clear(a, b, centers, inflated)
+        clear = _pairs_clear(a, b, near_c, near_r)
         lengths = np.linalg.norm(b[clear] - a[clear], axis=1)
         graph.add_weighted_edges_from(
             zip(a_idx[clear].tolist(), b_idx[clear].tolist(), lengths.tolist()))
@@ -673,10 +758,143 @@ def _graph_route(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
     try:
         ids = nx.astar_path(graph, 0, 1, heuristic=heuristic, weight='weight')
     except nx.NetworkXNoPath:
-        return None, n
-    route = [nodes[k].copy() for k in ids]
-    route[0], route[-1] = start.copy(), goal.copy()
-    return route, n
+        return None, nodes, math.inf
+    return ids, nodes, nx.path_weight(graph, ids, 'weight')
+
+
+# ---------------------------------------------------------------- internals: candidates
+
+class _Spheres:
+    """The spheres of one planning call and an exact candidate filter over them.
+
+    Every query returns, in index order, a superset of the spheres that can matter, so a
+    computation over the candidates equals the computation over every sphere. Below
+    ``INDEX_MIN_SPHERES`` spheres a query returns them all (no index is worth its cost);
+    from there a ``cKDTree`` over the centres answers it.
+    """
+
+    def __init__(self, centers: np.ndarray, radii: np.ndarray,
+                 tree: cKDTree | None = None) -> None:
+        self.centers, self.radii = centers, radii
+        self.n = int(radii.shape[0])
+        self.r_max = float(np.max(radii)) if self.n else 0.0
+        self.indexed = self.n >= INDEX_MIN_SPHERES
+        self.tree = tree if tree is not None or not self.indexed else cKDTree(centers)
+        self.every = np.arange(self.n)
+
+    def with_radii(self, radii: np.ndarray) -> _Spheres:
+        """The same centres (and index) with other radii (m), e.g. inflated ones."""
+        return _Spheres(self.centers, radii, self.tree)
+
+    def subset(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centres and radii of the spheres ``idx`` (all of them if ``idx`` is ``every``)."""
+        if idx is self.every:
+            return self.centers, self.radii
+        return self.centers[idx], self.radii[idx]
+
+    def near_points(self, points: np.ndarray, reach: np.ndarray | float) -> np.ndarray:
+        """Spheres whose surface may be within ``reach`` (m, per point) of one of ``points``."""
+        if not self.indexed:
+            return self.every
+        reach = np.broadcast_to(np.asarray(reach, dtype=float), (len(points),))
+        found = self.tree.query_ball_point(points, np.maximum(reach, 0.0) + self.r_max
+                                           + FILTER_SLACK_M)
+        idx = _union(found)
+        if len(idx) == 0:
+            return idx
+        gaps = (np.linalg.norm(points[:, None, :] - self.centers[idx], axis=-1)
+                - self.radii[idx])
+        return idx[np.any(gaps < reach[:, None] + FILTER_SLACK_M, axis=0)]
+
+    def near_segment(self, a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
+        """Spheres whose surface may be within ``reach`` (m) of the segment a-b."""
+        if not self.indexed:
+            return self.every
+        length = float(np.linalg.norm(b - a))
+        spacing = max(reach + self.r_max, length / SEGMENT_SAMPLES, FILTER_SLACK_M)
+        count = int(math.ceil(length / spacing)) + 1
+        samples = a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
+        # every point of the segment is within spacing / 2 of a sample
+        found = self.tree.query_ball_point(samples, reach + self.r_max + 0.5 * spacing
+                                           + FILTER_SLACK_M)
+        idx = _union(found)
+        if len(idx) == 0:
+            return idx
+        gaps = _segment_gaps(a, b, self.centers[idx], self.radii[idx])
+        return idx[gaps < reach + FILTER_SLACK_M]
+
+    def clearance(self, path: np.ndarray) -> float:
+        """:func:`debris_core.geometry.path_clearance` of ``path`` (K, dim), exactly.
+
+        With the index: ``bound``, the gap of every path point to its nearest centre's
+        sphere, bounds the clearance from above, so the nearest sphere lies within ``bound``
+        of a segment; the segments are grouped in balls of CLEARANCE_CHUNK points and the
+        spheres within reach of a ball are the candidates.
+        """
+        if not self.indexed or len(path) < 2:
+            return _clearance(path, self.centers, self.radii)
+        dist, nearest = self.tree.query(path)
+        bound = float(np.min(dist - self.radii[nearest]))
+        mids, reach = [], []
+        for lo in range(0, len(path) - 1, CLEARANCE_CHUNK):
+            chunk = path[lo:lo + CLEARANCE_CHUNK + 1]
+            mid = 0.5 * (chunk.min(axis=0) + chunk.max(axis=0))
+            mids.append(mid)
+            reach.append(float(np.max(np.linalg.norm(chunk - mid, axis=1))))
+        idx = self.near_points(np.array(mids), np.array(reach) + max(bound, 0.0))
+        return _clearance(path, *self.subset(idx))
+
+
+class _Local:
+    """The candidate spheres around a descent's moving point ``x`` (a Verlet list).
+
+    At a reference point ``x_ref`` the list keeps the spheres within ``reach +
+    VERLET_SKIN_M`` of it; while ``|x - x_ref| < VERLET_SKIN_M / 2`` every sphere within
+    ``reach`` of ``x`` (and every sphere that touches a segment inside the half-skin ball) is
+    in it. With a hand-over target ``f`` it also keeps the spheres within the skin of the
+    segment ``x_ref - f``, which hold every sphere touching ``x - f``.
+    """
+
+    def __init__(self, spheres: _Spheres, reach: float,
+                 target: np.ndarray | None = None) -> None:
+        self.spheres, self.reach, self.target = spheres, reach, target
+        self.ref: np.ndarray | None = None
+        self.half_skin2 = (0.5 * VERLET_SKIN_M) ** 2
+        every = (spheres.centers, spheres.radii)
+        self.field_spheres = self.switch_spheres = every
+
+    def move_to(self, x: np.ndarray) -> None:
+        """Refresh the lists if ``x`` left the half-skin ball around the reference point."""
+        if not self.spheres.indexed:
+            return
+        if self.ref is not None:
+            moved = x - self.ref
+            if float(moved @ moved) < self.half_skin2:
+                return
+        self.ref = x
+        sph = self.spheres
+        self.field_spheres = sph.subset(sph.near_points(x[None, :], self.reach + VERLET_SKIN_M))
+        if self.target is not None:
+            self.switch_spheres = sph.subset(sph.near_segment(x, self.target, VERLET_SKIN_M))
+
+    def step_spheres(self, x_new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Spheres that may touch the step from the current ``x`` (in the list) to ``x_new``."""
+        if self.ref is None:
+            return self.spheres.centers, self.spheres.radii
+        moved = x_new - self.ref
+        if float(moved @ moved) < self.half_skin2:  # the step lies in the half-skin ball
+            return self.field_spheres
+        return self.spheres.centers, self.spheres.radii
+
+
+def _union(found) -> np.ndarray:
+    """Sorted unique indices of a cKDTree ball query (one list, or an array of lists)."""
+    if isinstance(found, list):
+        return np.array(sorted(found), dtype=int)
+    lists = [np.asarray(f, dtype=int) for f in found]
+    if not lists:
+        return np.zeros(0, dtype=int)
+    return np.unique(np.concatenate(lists))
 
 
 # ---------------------------------------------------------------- internals: geometry

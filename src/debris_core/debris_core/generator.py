@@ -17,6 +17,13 @@ obstacles by hand *between* the targets. :func:`generate_world` does the same re
    all be placed is drawn again from step 1 (from the same random stream, so still
    reproducible), up to ``max_redraws`` times (then ``ValueError``).
 
+With ``field_size_m=None`` the field is as large as the counts need: it starts at
+:func:`auto_field_size` (from the default world's 10 m field for 6 targets and 9 spheres: its
+density of objects and of spheres along the edges) and grows by
+``field_growth`` after every ``growth_redraws`` draws that could not place everything (up to
+``max_redraws`` field sizes, from the same random stream). A world drawn with a given
+``field_size_m`` (the default class) is the same as before this option existed.
+
 World ``index`` of campaign seed ``seed`` uses ``numpy.random.default_rng([seed, index])``,
 so a world does not depend on how many others are drawn or in which process. The result is
 built through :func:`debris_core.world.parse_world`, so a generated world obeys every rule
@@ -32,6 +39,15 @@ from debris_core.checks import is_finite_real, is_positive_real
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.world import parse_world, World
 
+BASE_FIELD_M = 10.0  # m, the default world's field ...
+BASE_TARGETS = 6     # ... for its 6 targets ...
+BASE_OBSTACLES = 9   # ... and 9 spheres (the density an automatic field keeps at least)
+# Spheres sit on the edges between neighbouring points (total length ~ field * points^((dim -
+# 1) / dim)): an automatic field also starts where the default world's spheres per edge
+# length would fit, times this fill (calibrated on seed 1 so that the start rarely overshoots
+# the size where the spheres first fit; the growth finds the rest).
+EDGE_FILL = {2: 0.75, 3: 0.55}
+
 
 @dataclass(frozen=True)
 class GeneratorConfig:
@@ -43,8 +59,8 @@ class GeneratorConfig:
     """Spheres per world (the default world has 9)."""
     dim: int = 2
     """Spatial axes, 2 (the paper) or 3."""
-    field_size_m: float = 10.0
-    """m, targets are uniform in [0, field_size_m]^dim (paper: 10)."""
+    field_size_m: float | None = 10.0
+    """m, targets are uniform in [0, field_size_m]^dim (paper: 10); None: as large as needed."""
     dock: tuple[float, ...] | None = None
     """m, dock position; None: the origin (a corner of the field, as in the default world)."""
     min_target_separation_m: float = 1.0
@@ -64,11 +80,17 @@ class GeneratorConfig:
     max_attempts: int = 200
     """Draws per target or sphere before the whole world is redrawn."""
     max_redraws: int = 50
-    """Whole-world redraws (same random stream) before giving up with ValueError."""
+    """Whole-world redraws (same random stream) before giving up with ValueError (with
+    ``field_size_m`` None: field sizes tried, ``growth_redraws`` draws each)."""
+    growth_redraws: int = 3
+    """field_size_m None: draws per field size before the field grows."""
+    field_growth: float = 1.1
+    """field_size_m None: factor (> 1) on the field side after growth_redraws failed draws."""
 
     def __post_init__(self) -> None:
         """Check every field; raise ValueError naming the field and the rule."""
-        for name in ('n_targets', 'n_obstacles', 'neighbours', 'max_attempts', 'max_redraws'):
+        for name in ('n_targets', 'n_obstacles', 'neighbours', 'max_attempts', 'max_redraws',
+                     'growth_redraws'):
             value = getattr(self, name)
             low = 0 if name == 'n_obstacles' else 1
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
@@ -78,10 +100,12 @@ class GeneratorConfig:
         if self.dim not in SUPPORTED_DIMS:
             raise ValueError(f'GeneratorConfig.dim must be one of {SUPPORTED_DIMS}, '
                              f'got {self.dim!r}')
-        for name in ('field_size_m',):
-            if not is_positive_real(getattr(self, name)):
-                raise ValueError(f'GeneratorConfig.{name} must be a finite number > 0, '
-                                 f'got {getattr(self, name)!r}')
+        if self.field_size_m is not None and not is_positive_real(self.field_size_m):
+            raise ValueError(f'GeneratorConfig.field_size_m must be None or a finite number '
+                             f'> 0, got {self.field_size_m!r}')
+        if not is_positive_real(self.field_growth) or self.field_growth <= 1.0:
+            raise ValueError(f'GeneratorConfig.field_growth must be a finite number > 1, '
+                             f'got {self.field_growth!r}')
         for name in ('min_target_separation_m', 'obstacle_gap_m', 'point_clearance_m',
                      'lateral_offset_m'):
             value = getattr(self, name)
@@ -115,8 +139,13 @@ def generate_world(seed: int, index: int = 0,
             raise ValueError(f'{name} must be an integer >= 0, got {value!r}')
     rng = np.random.default_rng([int(seed), int(index)])
     problem = ''
-    for _ in range(cfg.max_redraws):
-        drawn = _draw(rng, cfg)
+    auto = cfg.field_size_m is None
+    field = auto_field_size(cfg.n_targets, cfg.n_obstacles, cfg.dim) if auto \
+        else cfg.field_size_m
+    for redraw in range(cfg.max_redraws * (cfg.growth_redraws if auto else 1)):
+        if auto and redraw > 0 and redraw % cfg.growth_redraws == 0:
+            field *= cfg.field_growth
+        drawn = _draw(rng, cfg, field)
         if isinstance(drawn, str):
             problem = drawn
             continue
@@ -130,19 +159,36 @@ def generate_world(seed: int, index: int = 0,
                           for j, (c, r) in enumerate(zip(centers, radii))],
         }
         return parse_world(data, f'generated(seed={seed}, index={index})')
+    tries = f'{cfg.max_redraws} field sizes up to {field:.3g} m' if auto \
+        else f'{cfg.max_redraws} times'
     raise ValueError(f'generate_world(seed={seed}, index={index}): {problem} in '
-                     f'{cfg.max_attempts} draws, {cfg.max_redraws} times (too many or too '
-                     f'large objects for the field?)')
+                     f'{cfg.max_attempts} draws, {tries} (too many or too large objects for '
+                     f'the field?)')
 
 
-def _draw(rng: np.random.Generator, cfg: GeneratorConfig):
+def auto_field_size(n_targets: int, n_obstacles: int, dim: int) -> float:
+    """m, first field side of ``field_size_m=None`` (``BASE_FIELD_M`` at least).
+
+    The larger of two sides: the default world's density of objects (``BASE_FIELD_M`` times
+    the larger count ratio ``n_targets / BASE_TARGETS``, ``n_obstacles / BASE_OBSTACLES`` to
+    the power ``1 / dim``) and its spheres per edge length (``EDGE_FILL`` times
+    ``BASE_FIELD_M`` times the sphere ratio over the point ratio to the power ``(dim - 1) /
+    dim``; points are the targets and the dock).
+    """
+    ratio = max(1.0, n_targets / BASE_TARGETS, n_obstacles / BASE_OBSTACLES)
+    points = (n_targets + 1) / (BASE_TARGETS + 1)
+    edges = EDGE_FILL[dim] * (n_obstacles / BASE_OBSTACLES) / points ** ((dim - 1) / dim)
+    return BASE_FIELD_M * max(ratio ** (1.0 / dim), edges)
+
+
+def _draw(rng: np.random.Generator, cfg: GeneratorConfig, field_size_m: float):
     """One try at a world: (dock, targets, centers, radii), or why it failed (a str)."""
     dim = cfg.dim
     dock = np.zeros(dim) if cfg.dock is None else np.array(cfg.dock, dtype=float)
     targets: list[np.ndarray] = []
     for i in range(cfg.n_targets):
         for _ in range(cfg.max_attempts):
-            p = rng.uniform(0.0, cfg.field_size_m, dim)
+            p = rng.uniform(0.0, field_size_m, dim)
             if all(np.linalg.norm(p - q) >= cfg.min_target_separation_m
                    for q in [dock] + targets):
                 targets.append(p)
@@ -221,4 +267,4 @@ def _pair(value: object, name: str) -> tuple[float, float]:
     return float(value[0]), float(value[1])
 
 
-__all__ = ['GeneratorConfig', 'generate_world', 'world_to_dict']
+__all__ = ['GeneratorConfig', 'auto_field_size', 'generate_world', 'world_to_dict']
