@@ -420,7 +420,8 @@ def test_descent_inner_loop_gradient_equals_the_total_gradient(cfg, dim):
         gaps = np.linalg.norm(centers - x, axis=1) - radii
         if gaps.min() <= 0.0:
             continue
-        grad, gap = apf._point_grad(x, goal, centers, radii, cfg, cfg.goal_scaled_repulsion)
+        grad, gap = apf._point_grad(x.tolist(), goal.tolist(), centers.tolist(),
+                                    radii.tolist(), cfg, cfg.goal_scaled_repulsion)
         np.testing.assert_allclose(grad, total_gradient(x, goal, centers, radii, cfg),
                                    rtol=1e-12, atol=1e-12)
         assert gap == pytest.approx(gaps.min(), abs=1e-12)

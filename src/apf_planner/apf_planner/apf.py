@@ -90,7 +90,7 @@ import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
 
-from debris_core.checks import all_finite, check_obstacles, is_finite_real, is_positive_real
+from debris_core.checks import check_obstacles, is_finite_real, is_positive_real
 from debris_core.config import setting
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.geometry import path_clearance as _clearance
@@ -110,8 +110,9 @@ ESCAPE_FIRST_DETOUR = 1.2  # first escape graph: routes up to this times the str
 ELLIPSE_SLACK = 1e-9  # relative and absolute (m) slack of the escape graph's node selection
 ROUTE_SLACK = 1e-12  # relative and absolute (m): a route this close to the budget is accepted
 FILTER_SLACK_M = 1e-9  # m, candidate filters keep spheres this much beyond their exact reach
-CLEARANCE_CHUNK = 32  # path points per bounding ball of the clearance's candidate query
+CLEARANCE_CHUNK = 32  # path segments per bounding box of the clearance's candidate query
 SEGMENT_SAMPLES = 64  # query points along a long segment at most (the candidate tube)
+SEQUENTIAL_TERMS = 3  # sums of up to this many products: in order in Python (NumPy's result)
 
 
 @dataclass(frozen=True)
@@ -478,46 +479,76 @@ def _total_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.
     return 2.0 * (x - goal) + cfg.repulsion_gain * g_rep
 
 
-def _point_grad(x: np.ndarray, goal: np.ndarray, centers: np.ndarray, radii: np.ndarray,
-                cfg: ApfConfig, scaled: bool,
-                every: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, float]:
+def _point_grad(x: list[float], goal: list[float], centers: list[list[float]],
+                radii: list[float], cfg: ApfConfig, scaled: bool,
+                every: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[list[float], float]:
     """Total gradient at one point ``x`` outside every sphere and the smallest surface gap (m).
 
-    The descent's inner loop: the same field as :func:`_total_grad` (equal to round-off),
-    with one distance computation shared by the gradient and the free-ball radius, and only
-    the spheres within the influence distance entering the repulsion. ``centers``, ``radii``
-    may be candidates (in index order) out of ``every`` (centres, radii of all spheres): every
-    sphere within the influence distance of ``x``; the gap is then exact where it is below
-    the candidates' reach (``inf`` without candidates).
+    The descent's inner loop in Python floats (a point has 2 or 3 coordinates and only a few
+    spheres are near it: NumPy's call overhead would dominate). It computes the field of
+    :func:`_total_grad` (equal to round-off) with the IEEE operations of the former NumPy
+    form in their order, so the steps are the same to the last bit: sums of up to
+    ``SEQUENTIAL_TERMS`` products are added in order (as NumPy's reductions and its BLAS do
+    for so few terms), longer ones go to NumPy. ``x``, ``goal``: coordinates; ``centers``,
+    ``radii``: candidate spheres in index order, every sphere within the influence distance of
+    ``x`` among them; ``every``: centres and radii of all spheres (arrays) for a point on or
+    inside a sphere (the general field). The gap is exact where it is below the candidates'
+    reach (``inf`` without candidates).
     """
-    attraction = 2.0 * (x - goal)
-    if centers.shape[0] == 0:
+    dim = len(x)
+    attraction = [2.0 * (x[i] - goal[i]) for i in range(dim)]
+    if not radii:
         return attraction, math.inf
-    delta = x - centers  # (n, dim), m
-    dist_c = np.sqrt((delta * delta).sum(axis=1))  # m, to the centres
-    d = dist_c - radii  # m, to the surfaces
-    gap = float(d.min())
-    if gap <= 0.0:  # on or inside a sphere: the general field (+inf potential, guarded)
-        if every is not None:
-            centers, radii = every
-        return _total_grad(x, goal, centers, radii, cfg, scaled), gap
     influence = cfg.influence_distance
-    active = d < influence
-    if not active.any():
+    gap = math.inf
+    near = []  # (d, |x - c|, x - c) of the spheres within the influence distance
+    for c, r in zip(centers, radii):
+        delta = [x[i] - c[i] for i in range(dim)]
+        dist_c = math.sqrt(_dot(delta, delta))  # m, to the centre
+        d = dist_c - r  # m, to the surface
+        if d < gap:
+            gap = d
+        if d < influence:
+            near.append((d, dist_c, delta))
+    if gap <= 0.0:  # on or inside a sphere: the general field (+inf potential, guarded)
+        c_all, r_all = every if every is not None else (np.array(centers), np.array(radii))
+        grad = _total_grad(np.array(x), np.array(goal), c_all, r_all, cfg, scaled)
+        return grad.tolist(), gap
+    if not near:
         return attraction, gap
-    d_a = d[active]
-    bracket = 1.0 / d_a - 1.0 / influence
-    coef = -bracket / (d_a * d_a) / dist_c[active]  # dU/dd_i / ||x - c_i||
-    g_rep = coef @ delta[active]
+    inv_influence = 1.0 / influence
+    bracket = [1.0 / d - inv_influence for d, _, _ in near]
+    coef = [-b / (d * d) / dist_c for b, (d, dist_c, _) in zip(bracket, near)]  # dU/dd / |x-c|
+    if len(near) <= SEQUENTIAL_TERMS:
+        g_rep = [0.0] * dim
+        for i in range(dim):
+            acc = coef[0] * near[0][2][i]
+            for k in range(1, len(near)):
+                acc += coef[k] * near[k][2][i]
+            g_rep[i] = acc
+    else:
+        g_rep = (np.array(coef) @ np.array([delta for _, _, delta in near])).tolist()
     if scaled:
         exponent, length = cfg.goal_scaling_exponent, cfg.goal_scaling_length
-        diff = x - goal
-        rho = math.sqrt(float(diff @ diff))  # m, to the goal
-        u = 0.5 * float(bracket @ bracket)
+        diff = [x[i] - goal[i] for i in range(dim)]
+        rho = math.sqrt(_dot(diff, diff))  # m, to the goal
+        u = 0.5 * (_dot(bracket, bracket) if len(bracket) <= SEQUENTIAL_TERMS
+                   else float(np.dot(bracket, bracket)))
         scale, dfactor = _goal_scaling(rho, exponent, length)
         dscale = exponent * rho ** (exponent - 2.0) * dfactor if rho > 0.0 else 0.0
-        g_rep = scale * g_rep + (u * dscale) * diff
-    return attraction + cfg.repulsion_gain * g_rep, gap
+        g_rep = [scale * g_rep[i] + (u * dscale) * diff[i] for i in range(dim)]
+    gain = cfg.repulsion_gain
+    return [attraction[i] + gain * g_rep[i] for i in range(dim)], gap
+
+
+def _dot(a: list[float], b: list[float]) -> float:
+    """Sum of ``a[i] * b[i]`` in order (1 to SEQUENTIAL_TERMS terms: NumPy's result)."""
+    n = len(a)
+    if n == 2:
+        return a[0] * b[0] + a[1] * b[1]
+    if n == 3:
+        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return a[0] * b[0]
 
 
 # ---------------------------------------------------------------- internals: descent
@@ -530,11 +561,13 @@ def _descend(start: np.ndarray, goal: np.ndarray, spheres: _Spheres, cfg: ApfCon
     status: 'reached' (within goal_tolerance, goal not appended), 'switched' (the straight
     segment to ``switch_to`` is clear), 'stalled', 'limit' (max_steps), 'collided' (a step
     segment touched a sphere; only possible with ``safe=False``) or 'diverged' (non-finite).
-    Each step sees the candidate spheres of a :class:`_Local` list (the same steps as over
-    every sphere).
+    Each step sees the candidate spheres of a :class:`_Local` list and runs in Python floats
+    with the operations of the NumPy form (see :func:`_point_grad`).
     """
-    x = start.copy()
-    points = [x]
+    x = start.tolist()
+    goal_l = goal.tolist()
+    rows = [x]
+    dim = len(x)
     window = cfg.stall_window
     tolerance, eps, obstacles = cfg.goal_tolerance, cfg.step_size, spheres.n > 0
     # the gradient needs the spheres within the influence distance; the step limit (safe
@@ -542,35 +575,45 @@ def _descend(start: np.ndarray, goal: np.ndarray, spheres: _Spheres, cfg: ApfCon
     reach = max(cfg.influence_distance, clip / SAFE_STEP_FRACTION if safe else 0.0)
     local = _Local(spheres, reach, switch_to)
     every = (spheres.centers, spheres.radii)
+    status, steps = 'limit', max_steps
     for k in range(max_steps + 1):
-        to_goal = x - goal
-        if math.sqrt(float(to_goal @ to_goal)) < tolerance:
-            return points, 'reached', k
+        to_goal = [x[i] - goal_l[i] for i in range(dim)]
+        if math.sqrt(_dot(to_goal, to_goal)) < tolerance:
+            status, steps = 'reached', k
+            break
         local.move_to(x)
-        if switch_to is not None and _segment_clear(x, switch_to, *local.switch_spheres):
-            return points, 'switched', k
+        if switch_to is not None and _segment_clear(np.array(x), switch_to,
+                                                    *local.switch_spheres):
+            status, steps = 'switched', k
+            break
         if k == max_steps:
             break
-        grad, gap = _point_grad(x, goal, *local.field_spheres, cfg, scaled, every)
-        step = -eps * grad
-        length = math.sqrt(float(step @ step))
+        grad, gap = _point_grad(x, goal_l, *local.field_lists, cfg, scaled, every)
+        step = [-eps * g for g in grad]
+        length = math.sqrt(_dot(step, step))
         limit = clip
         if safe and obstacles:
             limit = min(limit, SAFE_STEP_FRACTION * gap)
         if length > limit:
-            step *= limit / length
-        x_new = x + step  # a new array: the points list never aliases a mutated one
-        if not all_finite(x_new):
-            return points, 'diverged', k
-        points.append(x_new)
-        if not safe and obstacles and not _segment_clear(x, x_new, *local.step_spheres(x_new)):
-            return points, 'collided', k + 1
+            shrink = limit / length
+            step = [v * shrink for v in step]
+        x_new = [x[i] + step[i] for i in range(dim)]
+        if not all(math.isfinite(v) for v in x_new):
+            status, steps = 'diverged', k
+            break
+        rows.append(x_new)
+        if not safe and obstacles and not _segment_clear(np.array(x), np.array(x_new),
+                                                         *local.step_spheres(x_new)):
+            status, steps = 'collided', k + 1
+            break
         x = x_new
-        if stall_exit and len(points) > window:
-            moved = x - points[-1 - window]
-            if math.sqrt(float(moved @ moved)) < cfg.stall_distance:
-                return points, 'stalled', k + 1
-    return points, 'limit', max_steps
+        if stall_exit and len(rows) > window:
+            back = rows[-1 - window]
+            moved = [x[i] - back[i] for i in range(dim)]
+            if math.sqrt(_dot(moved, moved)) < cfg.stall_distance:
+                status, steps = 'stalled', k + 1
+                break
+    return list(np.array(rows)), status, steps
 
 
 def _describe_failure(path: np.ndarray, goal: np.ndarray, status: str, cfg: ApfConfig,
@@ -651,14 +694,21 @@ def _verified(path: np.ndarray, spheres: _Spheres, cfg: ApfConfig) -> np.ndarray
 def _thin(path: np.ndarray, min_distance: float) -> np.ndarray:
     if len(path) <= 2:
         return path.copy()
-    kept = [path[0]]
-    for p in path[1:-1]:
-        if np.linalg.norm(p - kept[-1]) >= min_distance:
-            kept.append(p)
-    if len(kept) > 1 and np.linalg.norm(path[-1] - kept[-1]) < min_distance:
+    rows = path.tolist()  # Python floats, the operations of np.linalg.norm (see _dot)
+    kept = [0]
+    last = rows[0]
+    for k in range(1, len(rows) - 1):
+        p = rows[k]
+        diff = [p[i] - last[i] for i in range(len(p))]
+        if math.sqrt(_dot(diff, diff)) >= min_distance:
+            kept.append(k)
+            last = p
+    end = rows[-1]
+    diff = [end[i] - last[i] for i in range(len(end))]
+    if len(kept) > 1 and math.sqrt(_dot(diff, diff)) < min_distance:
         kept.pop()
-    kept.append(path[-1])
-    return np.array(kept)
+    kept.append(len(rows) - 1)
+    return path[kept]
 
 
 # ---------------------------------------------------------------- internals: escape graph
@@ -768,9 +818,9 @@ class _Spheres:
     """The spheres of one planning call and an exact candidate filter over them.
 
     Every query returns, in index order, a superset of the spheres that can matter, so a
-    computation over the candidates equals the computation over every sphere. Below
-    ``INDEX_MIN_SPHERES`` spheres a query returns them all (no index is worth its cost);
-    from there a ``cKDTree`` over the centres answers it.
+    computation over the candidates equals the computation over every sphere. From
+    ``INDEX_MIN_SPHERES`` spheres on a ``cKDTree`` over the centres narrows a query down
+    before the exact test; below, the test runs over every sphere (NumPy).
     """
 
     def __init__(self, centers: np.ndarray, radii: np.ndarray,
@@ -779,7 +829,9 @@ class _Spheres:
         self.n = int(radii.shape[0])
         self.r_max = float(np.max(radii)) if self.n else 0.0
         self.indexed = self.n >= INDEX_MIN_SPHERES
-        self.tree = tree if tree is not None or not self.indexed else cKDTree(centers)
+        if self.indexed and tree is None:
+            tree = cKDTree(centers)
+        self.tree = tree
         self.every = np.arange(self.n)
 
     def with_radii(self, radii: np.ndarray) -> _Spheres:
@@ -787,19 +839,17 @@ class _Spheres:
         return _Spheres(self.centers, radii, self.tree)
 
     def subset(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Centres and radii of the spheres ``idx`` (all of them if ``idx`` is ``every``)."""
-        if idx is self.every:
-            return self.centers, self.radii
+        """Centres and radii of the spheres ``idx``."""
         return self.centers[idx], self.radii[idx]
 
     def near_points(self, points: np.ndarray, reach: np.ndarray | float) -> np.ndarray:
         """Spheres whose surface may be within ``reach`` (m, per point) of one of ``points``."""
-        if not self.indexed:
-            return self.every
         reach = np.broadcast_to(np.asarray(reach, dtype=float), (len(points),))
-        found = self.tree.query_ball_point(points, np.maximum(reach, 0.0) + self.r_max
-                                           + FILTER_SLACK_M)
-        idx = _union(found)
+        if self.indexed:
+            idx = _union(self.tree.query_ball_point(
+                points, np.maximum(reach, 0.0) + self.r_max + FILTER_SLACK_M))
+        else:
+            idx = self.every
         if len(idx) == 0:
             return idx
         gaps = (np.linalg.norm(points[:, None, :] - self.centers[idx], axis=-1)
@@ -808,16 +858,16 @@ class _Spheres:
 
     def near_segment(self, a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
         """Spheres whose surface may be within ``reach`` (m) of the segment a-b."""
-        if not self.indexed:
-            return self.every
-        length = float(np.linalg.norm(b - a))
-        spacing = max(reach + self.r_max, length / SEGMENT_SAMPLES, FILTER_SLACK_M)
-        count = int(math.ceil(length / spacing)) + 1
-        samples = a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
-        # every point of the segment is within spacing / 2 of a sample
-        found = self.tree.query_ball_point(samples, reach + self.r_max + 0.5 * spacing
-                                           + FILTER_SLACK_M)
-        idx = _union(found)
+        if self.indexed:
+            length = float(np.linalg.norm(b - a))
+            spacing = max(reach + self.r_max, length / SEGMENT_SAMPLES, FILTER_SLACK_M)
+            count = int(math.ceil(length / spacing)) + 1
+            samples = a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
+            # every point of the segment is within spacing / 2 of a sample
+            idx = _union(self.tree.query_ball_point(
+                samples, reach + self.r_max + 0.5 * spacing + FILTER_SLACK_M))
+        else:
+            idx = self.every
         if len(idx) == 0:
             return idx
         gaps = _segment_gaps(a, b, self.centers[idx], self.radii[idx])
@@ -828,20 +878,21 @@ class _Spheres:
 
         With the index: ``bound``, the gap of every path point to its nearest centre's
         sphere, bounds the clearance from above, so the nearest sphere lies within ``bound``
-        of a segment; the segments are grouped in balls of CLEARANCE_CHUNK points and the
-        spheres within reach of a ball are the candidates.
+        of a segment; the segments are grouped by CLEARANCE_CHUNK and the spheres within
+        ``bound`` of a group's bounding box (its circumscribed ball) are the candidates.
         """
         if not self.indexed or len(path) < 2:
             return _clearance(path, self.centers, self.radii)
         dist, nearest = self.tree.query(path)
         bound = float(np.min(dist - self.radii[nearest]))
-        mids, reach = [], []
-        for lo in range(0, len(path) - 1, CLEARANCE_CHUNK):
-            chunk = path[lo:lo + CLEARANCE_CHUNK + 1]
-            mid = 0.5 * (chunk.min(axis=0) + chunk.max(axis=0))
-            mids.append(mid)
-            reach.append(float(np.max(np.linalg.norm(chunk - mid, axis=1))))
-        idx = self.near_points(np.array(mids), np.array(reach) + max(bound, 0.0))
+        # bounding boxes of the chunks (a chunk's segments end at the next chunk's first point)
+        starts = np.arange(0, len(path) - 1, CLEARANCE_CHUNK)
+        low = np.minimum.reduceat(path, starts, axis=0)
+        high = np.maximum.reduceat(path, starts, axis=0)
+        low[:-1] = np.minimum(low[:-1], path[starts[1:]])
+        high[:-1] = np.maximum(high[:-1], path[starts[1:]])
+        reach = 0.5 * np.linalg.norm(high - low, axis=1) + max(bound, 0.0)
+        idx = self.near_points(0.5 * (low + high), reach)
         return _clearance(path, *self.subset(idx))
 
 
@@ -858,33 +909,37 @@ class _Local:
     def __init__(self, spheres: _Spheres, reach: float,
                  target: np.ndarray | None = None) -> None:
         self.spheres, self.reach, self.target = spheres, reach, target
-        self.ref: np.ndarray | None = None
+        self.ref: list[float] | None = None
         self.half_skin2 = (0.5 * VERLET_SKIN_M) ** 2
-        every = (spheres.centers, spheres.radii)
-        self.field_spheres = self.switch_spheres = every
+        self.field_arrays = self.switch_spheres = (spheres.centers, spheres.radii)
+        self.field_lists: tuple[list, list] = ([], [])
 
-    def move_to(self, x: np.ndarray) -> None:
+    def move_to(self, x: list[float]) -> None:
         """Refresh the lists if ``x`` left the half-skin ball around the reference point."""
-        if not self.spheres.indexed:
+        if self.ref is not None and self._inside(x):
             return
-        if self.ref is not None:
-            moved = x - self.ref
-            if float(moved @ moved) < self.half_skin2:
-                return
         self.ref = x
         sph = self.spheres
-        self.field_spheres = sph.subset(sph.near_points(x[None, :], self.reach + VERLET_SKIN_M))
+        point = np.array(x)
+        self.field_arrays = sph.subset(sph.near_points(point[None, :],
+                                                       self.reach + VERLET_SKIN_M))
+        self.field_lists = (self.field_arrays[0].tolist(), self.field_arrays[1].tolist())
         if self.target is not None:
-            self.switch_spheres = sph.subset(sph.near_segment(x, self.target, VERLET_SKIN_M))
+            self.switch_spheres = sph.subset(sph.near_segment(point, self.target,
+                                                              VERLET_SKIN_M))
 
-    def step_spheres(self, x_new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def step_spheres(self, x_new: list[float]) -> tuple[np.ndarray, np.ndarray]:
         """Spheres that may touch the step from the current ``x`` (in the list) to ``x_new``."""
-        if self.ref is None:
-            return self.spheres.centers, self.spheres.radii
-        moved = x_new - self.ref
-        if float(moved @ moved) < self.half_skin2:  # the step lies in the half-skin ball
-            return self.field_spheres
+        if self._inside(x_new):  # the step lies in the half-skin ball
+            return self.field_arrays
         return self.spheres.centers, self.spheres.radii
+
+    def _inside(self, x: list[float]) -> bool:
+        ref = self.ref
+        moved = 0.0
+        for i in range(len(x)):
+            moved += (x[i] - ref[i]) ** 2
+        return moved < self.half_skin2
 
 
 def _union(found) -> np.ndarray:
