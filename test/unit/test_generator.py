@@ -91,10 +91,30 @@ def test_three_dimensional_worlds():
     ({'radius_range_m': (0.5, 0.2)}, 'radius_range_m'),
     ({'between_fraction': (0.2, 1.5)}, 'between_fraction'),
     ({'obstacle_gap_m': -0.1}, 'obstacle_gap_m'), ({'dock': (0.0,)}, 'dock'),
+    ({'field_growth': 1.0}, 'field_growth'), ({'growth_redraws': 0}, 'growth_redraws'),
 ])
 def test_bad_config_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         GeneratorConfig(**kwargs)
+
+
+def test_automatic_field_grows_until_the_objects_fit():
+    # 40 targets and 90 spheres do not fit a 22 m field; field_size_m=None finds a larger one
+    counts = {'n_targets': 40, 'n_obstacles': 90}
+    with pytest.raises(ValueError, match='cannot place'):
+        generate_world(1, 0, GeneratorConfig(**counts, field_size_m=22.0, max_redraws=1))
+    cfg = GeneratorConfig(**counts, field_size_m=None)
+    w = generate_world(1, 0, cfg)
+    assert w.targets.shape == (40, 2) and w.obstacle_radii.shape == (90,)
+    assert float(np.max(w.targets)) > 22.0
+    assert same(w, generate_world(1, 0, cfg))  # reproducible
+    w3 = generate_world(1, 0, GeneratorConfig(**counts, dim=3, field_size_m=None))
+    assert w3.targets.shape == (40, 3) and w3.obstacle_radii.shape == (90,)
+
+
+def test_automatic_field_keeps_small_worlds_at_the_default_size():
+    w = generate_world(1, 0, GeneratorConfig(field_size_m=None))
+    assert np.all((w.targets >= 0.0) & (w.targets <= 10.0))
 
 
 def test_impossible_request_is_a_clear_error():
