@@ -14,7 +14,7 @@ PARAMS ?= config/mission.yaml
 MISSION_ARGS ?=
 VIEW ?=
 
-.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign clean
+.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign bench-orbit clean
 
 venv: $(STAMP)
 $(STAMP): requirements.txt
@@ -53,7 +53,7 @@ test-node: build
 test-system: build
 	$(ENV) python -m pytest -q test/system
 
-bench: bench-nmpc bench-recorder bench-paper bench-campaign
+bench: bench-nmpc bench-recorder bench-paper bench-campaign bench-orbit
 
 bench-nmpc: build
 	$(ENV) python bench/nmpc_bench.py
@@ -63,6 +63,10 @@ bench-recorder: build
 
 bench-paper: build
 	$(ENV) python bench/paper_bench.py
+
+# The LEO scenario on the Basilisk plant (CW and DI NMPC) and on the CW plant, side by side
+bench-orbit: build
+	$(ENV) python bench/orbit_bench.py
 
 # WORLDS, SEED and EXECUTOR (process | dask) are arguments: make bench-campaign WORLDS=500 SEED=1
 WORLDS ?= 500

@@ -15,7 +15,8 @@ setup(
     zip_safe=True,
     maintainer='Debris GNC maintainers',
     maintainer_email='maintainers@debris-gnc.org',
-    description='Chaser simulator node: exact dynamics with saturation, odometry and /clock.',
+    description='Chaser simulator node: exact linear dynamics or the Basilisk orbital plant, '
+                'with saturation; odometry and /clock.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['sim_node = chaser_sim.sim_node:main',],

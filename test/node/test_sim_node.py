@@ -8,6 +8,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from chaser_sim.basilisk_plant import BasiliskPlant
+from chaser_sim.orbit import OrbitParams
 from chaser_sim.sim_node import SimNode
 from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
 from debris_core import topics
@@ -34,7 +36,9 @@ class Commander:
         self.odom.append(msg)
         cmd = AccelStamped()
         cmd.header.stamp = msg.header.stamp
-        cmd.accel.linear.x, cmd.accel.linear.y = self.command
+        cmd.accel.linear.x, cmd.accel.linear.y = self.command[:2]
+        if len(self.command) == 3:
+            cmd.accel.linear.z = self.command[2]
         self.pub.publish(cmd)
 
 
@@ -134,3 +138,50 @@ def test_sim_node_builds_the_cw_plant_from_its_parameters():
 def test_sim_node_rejects_a_bad_mean_motion_naming_the_parameter(params):
     with pytest.raises(ValueError, match='mean_motion_radps'):
         make_sim(**params)
+
+
+BASILISK = {'model': 'basilisk', 'dim': 3, 'dt': 2.0, 'a_max': 0.02,
+            'initial_position': [10.0, -20.0, 5.0], 'initial_velocity': [0.0, 0.0, 0.0],
+            'orbit.altitude_m': 450e3, 'orbit.inclination_deg': 97.0, 'orbit.drag': True}
+
+
+def test_sim_node_flies_the_basilisk_plant_in_lockstep():
+    """The orbit.* parameters build the plant; the odometry in lockstep is the pure plant's
+    under the same (saturated) commands, bit for bit."""
+    sim = make_sim(min_odom_subscribers=1, **BASILISK)
+    assert isinstance(sim.sim, BasiliskPlant)
+    assert sim.sim.orbit == OrbitParams(altitude_m=450e3, inclination_deg=97.0, drag=True)
+    helper = rclpy.create_node('commander')
+    cmd = Commander(helper, (0.05, -0.01, 0.002))   # x beyond the 0.02 m/s^2 thruster limit
+    ex = SingleThreadedExecutor()
+    ex.add_node(sim)
+    ex.add_node(helper)
+    assert spin_until(ex, lambda: len({convert.time_ns(m.header.stamp) for m in cmd.odom}) > 5)
+    by_stamp = {convert.time_ns(m.header.stamp): m for m in cmd.odom}
+    assert sorted(by_stamp)[:6] == [k * 2_000_000_000 for k in range(6)]
+    reference = BasiliskPlant(sim.sim.orbit, 2.0, 0.02, np.array([10.0, -20.0, 5.0, 0, 0, 0]))
+    for k in range(6):
+        np.testing.assert_array_equal(convert.state_from_odom(by_stamp[k * 2_000_000_000], 3),
+                                      reference.x)
+        reference.step(np.array([0.05, -0.01, 0.002]))
+    assert sim.timeouts == 0
+    ex.shutdown()
+    sim.destroy_node()
+    helper.destroy_node()
+
+
+@pytest.mark.parametrize('changes, message', [
+    ({'orbit.altitude_m': 0.0}, 'orbit.altitude_m, orbit.semi_major_axis_m: give exactly one'),
+    ({'orbit.eccentricity': 1.0}, r'parameter orbit.eccentricity: must be in \[0, 1\)'),
+    ({'orbit.eccentricity': 0.1}, 'perigee .* below the Earth'),
+    ({'orbit.semi_major_axis_m': 7.0e6}, 'give exactly one of the two'),
+    ({'orbit.inclination_deg': 200.0}, r'orbit.inclination_deg: must be in \[0, 180\]'),
+    ({'mean_motion_radps': N_LEO}, 'mean_motion_radps: model basilisk takes its orbit'),
+    ({'model': 'clohessy_wiltshire', 'mean_motion_radps': N_LEO},
+     'orbit.altitude_m: only the basilisk plant has an orbit'),
+    ({'dim': 2, 'initial_position': [0.0, 0.0], 'initial_velocity': [0.0, 0.0]},
+     'use a 3D world, got dim 2'),
+])
+def test_sim_node_rejects_a_bad_orbit_naming_the_parameter(changes, message):
+    with pytest.raises(ValueError, match=message):
+        make_sim(**dict(BASILISK, **changes))

@@ -1,13 +1,17 @@
 """Parameters of the simulator node (one dataclass; the defaults are defined here once)."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
+from chaser_sim.orbit import check_orbit, OrbitParams
 from debris_core.checks import is_finite_real, is_frame_id, is_positive_real
 from debris_core.config import ConfigError, setting
-from debris_core.dynamics import make_model, SUPPORTED_DIMS
+from debris_core.dynamics import make_model, MODEL_FACTORIES, SUPPORTED_DIMS
 
 MODES = ('lockstep', 'realtime')
+BASILISK_MODEL = 'basilisk'  # target and chaser as Basilisk spacecraft (chaser_sim.plant)
+PLANT_MODELS = tuple(MODEL_FACTORIES) + (BASILISK_MODEL,)
 
 
 @dataclass(frozen=True)
@@ -16,10 +20,12 @@ class SimParams:
 
     dim: int = setting(2, choices=SUPPORTED_DIMS)
     """Spatial axes of the world: 2 (x-y plane) or 3."""
-    model: str = 'double_integrator'
-    """Plant model: double_integrator or clohessy_wiltshire (debris_core.dynamics)."""
+    model: str = setting('double_integrator', choices=PLANT_MODELS)
+    """Plant: double_integrator, clohessy_wiltshire (debris_core.dynamics) or basilisk."""
     mean_motion_radps: float = setting(0.0, range=(0.0, 1.0))
     """rad/s, mean motion of the reference orbit (clohessy_wiltshire; 0 = not used)."""
+    orbit: OrbitParams = setting(default_factory=OrbitParams)
+    """The target's orbit and the environment of the basilisk plant (orbit.*)."""
     dt: float = setting(0.1, range=(0.0, 3600.0))
     """s, integration step (= the NMPC's control period nmpc.dt)."""
     a_max: float = setting(0.2, range=(0.0, 1.0e3))
@@ -65,6 +71,19 @@ class SimParams:
         if self.frame_id == self.child_frame_id:
             raise ConfigError(f'child_frame_id: must differ from frame_id, got '
                               f'{self.child_frame_id!r} for both')
+        if self.model == BASILISK_MODEL:
+            if self.mean_motion_radps != 0:
+                raise ConfigError(f'mean_motion_radps: model basilisk takes its orbit from '
+                                  f'orbit.* (give 0), got {self.mean_motion_radps!r}')
+            try:
+                check_orbit(self.orbit)
+            except ValueError as exc:
+                raise ConfigError(str(exc)) from None
+            return
+        for field in dataclasses.fields(OrbitParams):
+            if getattr(self.orbit, field.name) != getattr(OrbitParams(), field.name):
+                raise ConfigError(f'orbit.{field.name}: only the basilisk plant has an orbit '
+                                  f'(model is {self.model!r}): remove it')
         try:
             make_model(self.model, self.dim, self.mean_motion_radps)
         except ValueError as exc:

@@ -31,10 +31,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from tf2_msgs.msg import TFMessage
 
 from chaser_sim.params import SimParams
-from chaser_sim.simulator import ChaserSimulator
+from chaser_sim.plant import make_plant
 from debris_core import topics
 from debris_core.topics import relative
-from debris_core.dynamics import make_model
 from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.gates import awaited, missing_subscribers
@@ -46,7 +45,7 @@ POLL_PERIOD_S = 0.005  # s, wall: how often the lockstep watchdog looks at the t
 
 
 class SimNode(Node):
-    """Integrates the shared dynamics exactly and publishes odometry and /clock."""
+    """Steps the plant (chaser_sim.plant) and publishes odometry and /clock."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -57,8 +56,7 @@ class SimNode(Node):
         self.dim = p.dim
         x0 = np.concatenate([np.asarray(p.initial_position, dtype=float),
                              np.asarray(p.initial_velocity, dtype=float)])
-        model = make_model(p.model, p.dim, p.mean_motion_radps)  # checked by SimParams
-        self.sim = ChaserSimulator(model, p.dt, p.a_max, x0)
+        self.sim = make_plant(p, p.dim, x0)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.cmd: np.ndarray | None = None   # m/s^2, map frame, latest valid command

@@ -3,8 +3,9 @@
 One call of :func:`fly_mission` replays, sample by sample, what the lockstep graph does, with
 the very objects the nodes run:
 
-1. the simulator (``chaser_sim.simulator.ChaserSimulator``, the plant of ``sim_node``) holds
-   the state ``x_k`` at ``t_k`` (the odometry sample);
+1. the simulator (the plant of ``sim_node``, ``chaser_sim.plant.make_plant`` of the
+   ``chaser_sim`` parameters: ``ChaserSimulator`` of a linear model, or the Basilisk plant)
+   holds the state ``x_k`` at ``t_k`` (the odometry sample);
 2. the planner step: ``MissionSupervisor.observe`` (``debris_core.supervisor``, what
    ``planner_node`` runs) checks the capture of the current goal, advances the leg, completes
    the mission, or plans the next leg with the leg planner (``ApfLegPlanner`` by default);
@@ -40,13 +41,12 @@ import yaml
 from apf_planner.leg_planner import ApfLegPlanner
 from apf_planner.params import PlannerParams
 from chaser_sim.params import SimParams
-from chaser_sim.simulator import ChaserSimulator
+from chaser_sim.plant import make_plant
 from debris_analysis.metrics import median_p99, metrics_from_recording
 from debris_analysis.recording import Recording, StatusSample
 from debris_bringup.config_files import config_file, MISSION_PARAMS
 from debris_core.checks import is_positive_real
 from debris_core.config import ConfigError, from_mapping
-from debris_core.dynamics import make_model
 from debris_core.geometry import as_xyz
 from debris_core.status import MissionStatus
 from debris_core.supervisor import LegPlan, LegPlanner, MissionSupervisor
@@ -354,9 +354,7 @@ def fly_mission(world: World, params: MissionParams | None = None, *,
     supervisor.set_obstacles(centers, radii)
     tracker.set_obstacles(centers, radii)
     sim_params = params.sim
-    plant = make_model(sim_params.model, dim, sim_params.mean_motion_radps)
-    sim = ChaserSimulator(plant, sim_params.dt, sim_params.a_max,
-                          np.concatenate([world.dock, np.zeros(dim)]))
+    sim = make_plant(sim_params, dim, np.concatenate([world.dock, np.zeros(dim)]))
     max_ns = int(round(sim_params.max_sim_time_s * NS_PER_S))
     rng = np.random.default_rng(noise.seed) if noise is not None else None
     sigma = (np.concatenate([np.full(dim, noise.position_sigma_m),
