@@ -148,7 +148,7 @@ BASILISK = {'model': 'basilisk', 'dim': 3, 'dt': 2.0, 'a_max': 0.02,
 def test_sim_node_flies_the_basilisk_plant_in_lockstep():
     """The orbit.* parameters build the plant; the odometry in lockstep is the pure plant's
     under the same (saturated) commands, bit for bit."""
-    sim = make_sim(min_odom_subscribers=1, **BASILISK)
+    sim = make_sim(await_consumers=False, await_nodes=['commander'], **BASILISK)
     assert isinstance(sim.sim, BasiliskPlant)
     assert sim.sim.orbit == OrbitParams(altitude_m=450e3, inclination_deg=97.0, drag=True)
     helper = rclpy.create_node('commander')
@@ -165,6 +165,29 @@ def test_sim_node_flies_the_basilisk_plant_in_lockstep():
                                       reference.x)
         reference.step(np.array([0.05, -0.01, 0.002]))
     assert sim.timeouts == 0
+    ex.shutdown()
+    sim.destroy_node()
+    helper.destroy_node()
+
+
+def test_sim_node_flies_the_basilisk_plant_in_realtime():
+    sim = make_sim(mode='realtime', **dict(BASILISK, dt=0.05))
+    helper = rclpy.create_node('listener')
+    odom = []
+    helper.create_subscription(Odometry, topics.ODOM_TOPIC, odom.append, contract.STREAM_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(sim)
+    ex.add_node(helper)
+    assert spin_until(ex, lambda: len(odom) >= 5)
+    # no command: free flight, every sample the pure plant's at its stamp
+    reference = BasiliskPlant(sim.sim.orbit, 0.05, 0.02, np.array([10.0, -20.0, 5.0, 0, 0, 0]))
+    states = {0: reference.x.copy()}
+    for k in range(1, 200):
+        reference.step(np.zeros(3))
+        states[k * 50_000_000] = reference.x.copy()
+    for msg in odom:
+        np.testing.assert_array_equal(convert.state_from_odom(msg, 3),
+                                      states[convert.time_ns(msg.header.stamp)])
     ex.shutdown()
     sim.destroy_node()
     helper.destroy_node()
