@@ -14,7 +14,7 @@
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>debris_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <!-- bsk (Basilisk, PyPI only, no rosdep key): the basilisk model; see README.md -->
+  <!-- bsk (pip, Basilisk; model basilisk only): no rosdep key, see README.md -->
 
   <test_depend>python3-pytest</test_depend>
 
