@@ -1,17 +1,40 @@
-"""SignalStop (debris_core.ros.runner) in a process of its own, signals to itself.
+"""Signals: SignalStop (debris_core.ros.runner) on its own, and every node as ``ros2 run``
+starts it.
 
 The first SIGINT/SIGTERM runs the attached stop; a second one, or one before anything is
 attached, interrupts the main thread with KeyboardInterrupt: never a traceback. The process
 imports NumPy (through debris_core), so its BLAS threads, started before the signals are
 blocked, may take a signal: the Python-level handler path is exercised too.
+
+Each node of the graph is then started from its installed executable WITHOUT the launcher's
+environment (no ``OPENBLAS_NUM_THREADS``/``OMP_NUM_THREADS``: NumPy's OpenBLAS starts its
+thread pool, which takes the signal), left idle (it answers a parameter service: it spins,
+with nothing to do) and sent SIGINT or SIGTERM: it exits 0 within a generous deadline.
 """
+import os
+import signal
 import subprocess
 import sys
 import textwrap
 
 import pytest
+import rclpy
+from rcl_interfaces.srv import ListParameters
+import yaml
 
-from debris_testing.fixtures import DEADLINE_S
+from debris_bringup.processes import executable
+from debris_testing.fixtures import DEADLINE_S, wait_for
+from debris_testing.worlds import SMALL_WORLD, write_world
+
+EXIT_DEADLINE_S = 10.0  # s, wall: a generous bound on the stop, not a timing measurement
+# (package, executable, node name): every node of the graph, the recorder and the stand-in.
+NODES = (('chaser_sim', 'sim_node', 'chaser_sim'),
+         ('debris_queue', 'queue_node', 'debris_queue'),
+         ('apf_planner', 'planner_node', 'apf_planner'),
+         ('nmpc_controller', 'nmpc_node', 'nmpc_controller'),
+         ('debris_bag', 'recorder', 'recorder'),
+         ('debris_testing', 'fc_standin', 'fc_standin'))
+THREAD_LIMITS = ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS')
 
 SCRIPT = textwrap.dedent('''
     import os, signal, sys, threading, time
@@ -44,3 +67,56 @@ def test_signal_stops_then_interrupts(signame, attached):
     expected = (['stopped'] if attached == 'attached' else []) + ['interrupted']
     assert proc.stdout.split() == expected
     assert proc.stderr == ''
+
+
+def node_params(name: str, tmp_path) -> dict:
+    """The least a node needs to start idle (the queue its world, the recorder a folder)."""
+    if name == 'debris_queue':
+        return {'world_file': str(write_world(SMALL_WORLD, tmp_path / 'world.yaml'))}
+    if name == 'recorder':
+        return {'output_dir': str(tmp_path / 'bag')}
+    return {}
+
+
+def spinning(probe, name: str, proc: subprocess.Popen) -> bool:
+    """True once the node answers ``list_parameters``: its executor spins, idle."""
+    if proc.poll() is not None:
+        return True
+    client = probe.create_client(ListParameters, f'/{name}/list_parameters')
+    try:
+        if not client.wait_for_service(timeout_sec=0.5):
+            return False
+        future = client.call_async(ListParameters.Request())
+        rclpy.spin_until_future_complete(probe, future, timeout_sec=2.0)
+        return future.done() and future.result() is not None
+    finally:
+        probe.destroy_client(client)
+
+
+@pytest.mark.parametrize('signame', ['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('package,exe,name', NODES, ids=[n for _, _, n in NODES])
+def test_idle_node_started_without_the_launcher_environment_stops_on_signal(
+        package, exe, name, signame, tmp_path, ros_domain):
+    params = tmp_path / 'params.yaml'
+    params.write_text(yaml.safe_dump({name: {'ros__parameters': node_params(name, tmp_path)}}))
+    env = {k: v for k, v in os.environ.items() if k not in THREAD_LIMITS}
+    env['ROS_DOMAIN_ID'] = str(ros_domain)
+    log = tmp_path / f'{name}.log'
+    with open(log, 'wb') as out:
+        proc = subprocess.Popen([str(executable(package, exe)), '--ros-args', '--params-file',
+                                 str(params)], stdout=out, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, env=env)
+    probe = rclpy.create_node('signal_probe')
+    try:
+        wait_for(lambda: spinning(probe, name, proc), f'{name} to spin', DEADLINE_S)
+        assert proc.poll() is None, log.read_text()
+        proc.send_signal(getattr(signal, signame))
+        code = proc.wait(timeout=EXIT_DEADLINE_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        probe.destroy_node()
+    output = log.read_text()
+    assert code == 0, output
+    assert 'Traceback' not in output

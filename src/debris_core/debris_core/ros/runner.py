@@ -13,11 +13,20 @@ callbacks while the context is still valid, ``on_exit`` runs, then rclpy shuts d
 second signal interrupts at once. A thread started before the signals were blocked (a BLAS
 thread pool started by importing NumPy, say) still receives them: for those, the same stop is
 also installed as the process's Python-level handler, so a signal never falls back to the
-default action (termination without finishing the work).
+default action (termination without finishing the work). Python runs that handler in the main
+thread only when the main thread next executes bytecode, and an idle node's main thread waits
+in the executor without a time-out: so the C-level handler also writes the signal to a pipe
+(``signal.set_wakeup_fd``) whose reader thread wakes the executor through a second guard
+condition (a no-op callback), and the Python handler runs at once. Every signal is handled
+once: by ``sigwait`` if no thread can take it, else by the Python handler.
+
+A callback that must end the node for a reason (not a user mistake in a file: a state in which
+the node refuses to run) raises :class:`NodeExit`: one line on stderr, its exit status.
 """
 from __future__ import annotations
 
 import _thread
+import os
 import signal
 import sys
 import threading
@@ -33,8 +42,17 @@ from rclpy.signals import SignalHandlerOptions
 from debris_core.config import ConfigError
 
 EXIT_CONFIG_ERROR = 2
+EXIT_REFUSED = 3  # NodeExit's default: the node refused to go on (a supervisor must not retry)
 USER_ERRORS = (ConfigError, ParameterException, InvalidParameterTypeException,
                InvalidParameterValueException)
+
+
+class NodeExit(Exception):
+    """Raised in a callback to end the node: ``message`` is printed as one line, then exit."""
+
+    def __init__(self, message: str, code: int = EXIT_REFUSED) -> None:
+        super().__init__(message)
+        self.code = code
 
 
 class SignalStop:
@@ -45,20 +63,42 @@ class SignalStop:
     def __init__(self) -> None:
         self.requested = False
         self._trigger: Callable[[], None] | None = None
+        self._nudge: Callable[[], None] | None = None
         self._lock = threading.RLock()  # re-entrant: the Python handler runs on the main thread
 
     def install(self) -> None:
-        """Block the signals (inherited by threads created later) and start the waiter."""
+        """Block the signals (inherited by threads created later) and start the waiters.
+
+        Call from the main thread (Python's handlers and the wake-up pipe live there).
+        """
         for sig in self.SIGNALS:  # for threads that existed before the block (module doc)
             signal.signal(sig, self._on_signal)
+        read_fd, write_fd = os.pipe()
+        os.set_blocking(write_fd, False)  # the C-level handler must never block
+        signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
         signal.pthread_sigmask(signal.SIG_BLOCK, self.SIGNALS)
         threading.Thread(target=self._wait, name='signal-stop', daemon=True).start()
+        threading.Thread(target=self._wake_main, args=(read_fd,), name='signal-wake',
+                         daemon=True).start()
 
-    def attach(self, trigger: Callable[[], None]) -> bool:
-        """Register what wakes the executor; False if a stop was already requested."""
+    def attach(self, trigger: Callable[[], None],
+               nudge: Callable[[], None] | None = None) -> bool:
+        """Register what stops the executor (``trigger``) and what merely wakes it (``nudge``).
+
+        Returns False if a stop was already requested.
+        """
         with self._lock:
             self._trigger = trigger
+            self._nudge = nudge
             return not self.requested
+
+    def _wake_main(self, read_fd: int) -> None:
+        """A thread that was not blocking the signal took it: wake the main thread's wait."""
+        while os.read(read_fd, 512):
+            with self._lock:
+                nudge = self._nudge
+            if nudge is not None:
+                nudge()
 
     def _wait(self) -> None:
         while True:
@@ -85,13 +125,22 @@ def _raise_interrupt() -> None:
     raise KeyboardInterrupt
 
 
+def _pass() -> None:
+    """The nudge's callback: nothing (waking the executor is the point)."""
+
+
 def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None,
              on_exit: Callable[[Node], None] | None = None) -> int:
-    """Initialise rclpy, build the node with ``factory`` and spin it until a signal."""
+    """Initialise rclpy, build the node with ``factory`` and spin it until a signal.
+
+    Returns the exit status: 0 after a signal, 2 for a user error at construction, a
+    :class:`NodeExit`'s code when a callback ended the node.
+    """
     stop = SignalStop()
     stop.install()  # before rclpy.init, so the middleware's threads inherit the signal mask
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    code = 0
     try:
         try:
             node = factory()
@@ -99,10 +148,14 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
             print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
         wake = node.create_guard_condition(_raise_interrupt)
-        if stop.attach(wake.trigger):
+        nudge = node.create_guard_condition(_pass)  # the pending Python handler then runs
+        if stop.attach(wake.trigger, nudge.trigger):
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except NodeExit as exc:
+        print(f'{name}: {exc}', file=sys.stderr, flush=True)
+        code = exc.code
     finally:
         if node is not None:
             if on_exit is not None:
@@ -112,4 +165,4 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
                     pass
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
