@@ -1,6 +1,9 @@
 """The recorder as a process: latched topics, discovery, SIGTERM/SIGINT finalize the bag."""
+import os
 import signal
+import subprocess
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose, PoseArray
 from mcap.reader import make_reader
 from nav_msgs.msg import Odometry
@@ -11,11 +14,15 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from std_msgs.msg import String
+import yaml
 
-from debris_core.ros import contract
 from debris_bag.metadata import find_mcap_file, read_metadata
-from debris_testing.processes import start_recorder
+from debris_bringup.processes import executable
+from debris_core import topics
+from debris_core.ros import contract, convert
 from debris_testing.fixtures import DEADLINE_S, wait_for
+from debris_testing.processes import start_recorder
+from debris_testing.worlds import SMALL_WORLD, write_world
 
 pytestmark = pytest.mark.usefixtures('ros_domain')
 
@@ -116,3 +123,76 @@ def test_bad_parameter_is_one_line_error_and_exit_2(tmp_path, ros_domain):
     assert 'Traceback' not in output
     assert output.strip().splitlines()[-1].startswith('recorder: error: parameter topics:')
     assert not (tmp_path / 'bag').exists()
+
+
+def start_queue(tmp_path, domain: int) -> subprocess.Popen:
+    """The real queue node on the small world (it latches targets and obstacles at start)."""
+    world = write_world(SMALL_WORLD, tmp_path / 'world.yaml')
+    params = tmp_path / 'queue.yaml'
+    params.write_text(yaml.safe_dump({'debris_queue': {'ros__parameters': {
+        'world_file': str(world)}}}))
+    return subprocess.Popen(
+        [str(executable('debris_queue', 'queue_node')), '--ros-args', '--params-file',
+         str(params)], stdout=open(tmp_path / 'queue.log', 'wb'), stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+
+
+@pytest.mark.parametrize('recorder_first', [True, False], ids=['recorder_first', 'queue_first'])
+def test_latched_world_is_recorded_whether_the_recorder_starts_before_or_after_the_queue(
+        tmp_path, ros_domain, recorder_first):
+    """Latched topics are subscribed transient_local from the start, not after discovery."""
+    node = rclpy.create_node('recorder_order_probe')
+    held: dict[str, str] = {}
+    node.create_subscription(
+        DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
+        lambda m: held.update(convert.diagnostic_values(m, topics.RECORDER_STATUS_NAME) or {}),
+        contract.LATCHED_QOS)
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+    bag_dir = tmp_path / 'bag'
+    procs = []
+
+    def start_recorder_here():
+        proc, log = start_recorder(work=tmp_path, domain=ros_domain,
+                                   params={'output_dir': str(bag_dir)})
+        procs.append(proc)
+        wait_for(lambda: proc.poll() is not None or recorder_durabilities(node),
+                 'the recorder to subscribe the latched topics', step=spin)
+        assert proc.poll() is None, log.read_text()
+        return proc, log
+
+    try:
+        if recorder_first:
+            recorder, log = start_recorder_here()
+            # before any publisher of them exists: already transient_local
+            assert recorder_durabilities(node) == {DurabilityPolicy.TRANSIENT_LOCAL}
+            procs.append(start_queue(tmp_path, ros_domain))
+        else:
+            procs.append(start_queue(tmp_path, ros_domain))
+            wait_for(lambda: node.count_publishers(topics.OBSTACLES_TOPIC) > 0,
+                     'the queue to latch the world', step=spin)
+            recorder, log = start_recorder_here()
+        wait_for(lambda: {topics.TARGETS_TOPIC, topics.OBSTACLES_TOPIC} <= set(held),
+                 'the recorder to report the latched world', step=spin)
+        recorder.send_signal(signal.SIGINT)
+        assert recorder.wait(timeout=DEADLINE_S) == 0, log.read_text()
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(timeout=DEADLINE_S)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+        node.destroy_node()
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in read_metadata(bag_dir)['topics_with_message_count']}
+    assert counts[topics.TARGETS_TOPIC] == 1 and counts[topics.OBSTACLES_TOPIC] == 1
+    assert topics.RECORDER_STATUS_TOPIC not in counts  # its own report is not recorded
+
+
+def recorder_durabilities(node) -> set:
+    """Durability of the recorder's subscriptions to the contract's latched world topics."""
+    infos = [i for t in (topics.TARGETS_TOPIC, topics.OBSTACLES_TOPIC)
+             for i in node.get_subscriptions_info_by_topic(t) if i.node_name == 'recorder']
+    return {i.qos_profile.durability for i in infos} if len(infos) == 2 else set()

@@ -9,19 +9,38 @@ Start it with ``ros2 run debris_bag recorder --ros-args -p output_dir:=runs/x/ba
   publisher exists; default: the topic contract of the mission graph.
 * ``discover_all_topics`` (bool, default true): also record every other topic that appears.
 * ``discovery_period_s`` (double, default 0.5, wall time): how often the graph is looked at.
+* ``latched_topics`` (string[]): topics of ``topics`` subscribed transient_local from the
+  start, before any publisher is known; default: the contract's latched topics
+  (:data:`debris_core.topics.LATCHED_TOPICS`).
 * ``exclude_topics`` (string[], default none): topics never recorded.
 * ``compression`` (``zstd`` | ``lz4`` | ``none``), ``chunk_size_bytes`` (int),
   ``fsync_chunks`` (bool): how the MCAP file is written (see :mod:`debris_bag.writer`).
+* ``resume`` (bool, default false): if ``output_dir`` holds a bag a killed recorder left
+  unfinished (no ``metadata.yaml``), continue it: the old folder is moved aside to
+  ``<output_dir>.damaged``, its complete chunks are copied into the new bag, then recording
+  goes on (:func:`debris_bag.repair.resume_bag`). A finished bag is never touched.
 
 Subscriptions are raw (the CDR bytes are stored as received). Each subscription's QoS is
 adapted to the publishers the way rosbag2 does it (:mod:`debris_bag.qos`): reliable only if
 every publisher is, transient_local only if every publisher is (so latched messages published
 before the recorder started are captured); a subscription is re-created when the publishers
-change (duplicates from the overlap are dropped). The publishers' offered profiles go into the
-channel metadata. Log time is the middleware's receive time (system clock), publish time
-the source timestamp. SIGINT and SIGTERM stop the node at a callback boundary, the messages
-the middleware already received are drained and the bag is finalized (summary,
-``metadata.yaml``); a second signal skips the drain.
+change (duplicates from the overlap are dropped). A latched topic of the contract is
+subscribed transient_local from the start: subscribed volatile while its publisher was not yet
+discovered, the recorder would miss the one message such a topic carries if the mission ended
+before the next discovery round. The publishers' offered profiles go into the channel
+metadata. Log time is the middleware's receive time (system clock), publish time the source
+timestamp.
+
+What the recorder holds is published on ``/recorder/status`` (diagnostic_msgs/DiagnosticArray,
+latched, status ``recorder``: one key per recorded topic whose value is the publish time in ns
+of the latest message of it written to the bag, and ``messages``, the total), at most every
+``REPORT_PERIOD_S`` of wall time when it changed: the launcher stops the recorder only once it
+reports the mission's final status (:mod:`debris_bringup.launcher`). The recorder does not
+record its own status.
+
+SIGINT and SIGTERM stop the node at a callback boundary, the messages the middleware already
+received are drained and the bag is finalized (summary, ``metadata.yaml``); a second signal
+skips the drain.
 """
 from __future__ import annotations
 
@@ -32,6 +51,7 @@ import sys
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -39,18 +59,21 @@ from rclpy.qos import QoSProfile
 
 from debris_core.config import ConfigError
 from debris_core import topics
+from debris_core.ros import contract, convert
 from debris_core.ros.runner import run_node
 from debris_bag.definitions import message_class, normalize_type_name
-from debris_bag.qos import (adapted_qos_key, describe_qos_key, message_times,
-                            publisher_profiles, qos_record, RECORD_QOS)
+from debris_bag.qos import (adapted_qos_key, describe_qos_key, LATCHED_QOS_KEY,
+                            message_times, publisher_profiles, qos_record, RECORD_QOS)
 from debris_bag.qos_profiles import QosProfileRecord
+from debris_bag.repair import resume_bag, unfinished_bag
 from debris_bag.writer import (BagWriter, BagWriterConfig, COMPRESSIONS,
-                               DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES)
+                               DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES, MAX_SEQUENCE)
 
 NODE_NAME = 'recorder'
 DEDUPE_WINDOW = 256          # latest messages per topic remembered to drop re-deliveries
 DRAIN_TIMEOUT_S = 2.0        # s, wall: at most this long to take pending messages at stop
 DRAIN_POLL_S = 0.05          # s, wall: no message for this long = nothing pending
+REPORT_PERIOD_S = 0.1        # s, wall: /recorder/status at most this often (when it changed)
 STRING_ARRAY = Parameter.Type.STRING_ARRAY  # declared without a default: none excluded
 
 # The mission graph's topic contract (README): recorded from the start.
@@ -69,11 +92,17 @@ def _hidden(topic: str) -> bool:
     return any(part.startswith('_') for part in topic.split('/'))
 
 
+def _message_key(publish_ns: int, sequence: int, data: bytes) -> tuple:
+    """What identifies one message of a topic (a re-delivery has the same key)."""
+    return (publish_ns, sequence & MAX_SEQUENCE, len(data), hash(bytes(data)))
+
+
 class _Subscribed:
     """The recorder's state for one topic."""
 
-    def __init__(self, type_name: str) -> None:
+    def __init__(self, type_name: str, latched: bool = False) -> None:
         self.type_name = type_name
+        self.latched = latched  # subscribed transient_local before any publisher is known
         self.subscription = None
         self.qos_key: tuple[bool, bool] | None = None
         self.offered: list[QosProfileRecord] = []
@@ -98,33 +127,55 @@ class RecorderNode(Node):
         super().__init__(NODE_NAME)
         self.output_dir = self.declare_parameter('output_dir', '').value
         self.topic_specs = self.declare_parameter('topics', DEFAULT_TOPICS).value
+        self.latched = self.declare_parameter('latched_topics',
+                                              list(topics.LATCHED_TOPICS)).value
         self.discover_all = self.declare_parameter('discover_all_topics', True).value
         self.discovery_period = self.declare_parameter('discovery_period_s', 0.5).value
         self.exclude = self.declare_parameter('exclude_topics', STRING_ARRAY).value or []
         self.compression = self.declare_parameter('compression', 'zstd').value
         self.chunk_size = self.declare_parameter('chunk_size_bytes', DEFAULT_CHUNK_BYTES).value
         self.fsync_chunks = self.declare_parameter('fsync_chunks', True).value
+        self.resume = self.declare_parameter('resume', False).value
         if not self.output_dir:
             stamp = datetime.datetime.now().strftime('%Y_%m_%d-%H_%M_%S')
             self.output_dir = f'rosbag2_{stamp}'
+        self._topics: dict[str, _Subscribed] = {}
+        self._skipped: set[str] = set()
+        self._last_publish_ns: dict[str, int] = {}  # topic -> newest publish time written
+        self._recovered_keys: dict[str, deque] = {}  # topic -> keys copied when resuming
+        recovered = None
         try:   # a bad parameter, or an output_dir that is not empty: one line, exit 2
             always = self._validate()
             config = BagWriterConfig(compression=self.compression,
                                      chunk_size_bytes=self.chunk_size,
                                      fsync_chunks=self.fsync_chunks)
-            self.bag = BagWriter(self.output_dir, config)
+            if self.resume and unfinished_bag(self.output_dir):
+                self.bag, recovered = resume_bag(
+                    self.output_dir, lambda defs: BagWriter(self.output_dir, config, defs),
+                    self._on_recovered)
+            else:
+                self.bag = BagWriter(self.output_dir, config)
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
         except OSError as exc:
             raise ConfigError(f'parameter output_dir: cannot create {self.output_dir}: '
                               f'{exc.strerror}') from None
-        self._topics: dict[str, _Subscribed] = {}
-        self._skipped: set[str] = set()
+        if recovered is not None:
+            self.get_logger().warning(
+                f'resumed the unfinished bag {self.output_dir} (moved to '
+                f'{recovered.damaged_path.parent}): {recovered.message_count} messages in '
+                f'{recovered.chunks} complete chunks recovered, stopped at '
+                f'{recovered.stop_reason}')
+        latched = set(self.latched)
         for topic, type_name in always:
-            self._start_topic(topic, type_name)
+            self._start_topic(topic, type_name, topic in latched)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.discovery_timer = self.create_timer(self.discovery_period, self._discover,
                                                  clock=self._wall)
+        self.status_pub = self.create_publisher(DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
+                                                contract.LATCHED_QOS)
+        self._reported = -1
+        self.report_timer = self.create_timer(REPORT_PERIOD_S, self._report, clock=self._wall)
         self.get_logger().info(
             f'recording to {self.bag.path} ({self.compression}, chunks of '
             f'{self.chunk_size} B): {len(always)} topics at start'
@@ -145,13 +196,42 @@ class RecorderNode(Node):
         for name in self.exclude:
             if not str(name).startswith('/'):
                 raise ValueError(f'parameter exclude_topics: {name!r} must be an absolute name')
+        for name in self.latched:
+            if not str(name).startswith('/'):
+                raise ValueError(f'parameter latched_topics: {name!r} must be an absolute name')
+        if not isinstance(self.resume, bool):
+            raise ValueError('parameter resume must be a bool')
+        self.exclude = list(self.exclude) + [topics.RECORDER_STATUS_TOPIC]  # its own report
         return [(n, t) for n, t in always if n not in self.exclude]
 
     # --- stopping --------------------------------------------------------------------------
 
+    def _report(self) -> None:
+        """Publish what the bag holds (newest publish time per topic), if it changed."""
+        if self.bag.closed or self.bag.message_count == self._reported:
+            return
+        self._reported = self.bag.message_count
+        values = {topic: ns for topic, ns in sorted(self._last_publish_ns.items())}
+        values['messages'] = self.bag.message_count
+        self.status_pub.publish(convert.diagnostic_msg(
+            topics.RECORDER_STATUS_NAME, DiagnosticStatus.OK, f'recording to {self.bag.path}',
+            values, self.get_clock().now().to_msg()))
+
+    def _on_recovered(self, topic: str, record) -> None:
+        """A message copied from the unfinished bag: remembered as if received (its key
+        seeds the topic's duplicate window when the topic is subscribed)."""
+        keys = self._recovered_keys.setdefault(topic, deque(maxlen=DEDUPE_WINDOW))
+        keys.append(_message_key(record.publish_time, record.sequence, record.data))
+        self._note_publish(topic, record.publish_time)
+
+    def _note_publish(self, topic: str, publish_ns: int) -> None:
+        if publish_ns > self._last_publish_ns.get(topic, -1):
+            self._last_publish_ns[topic] = publish_ns
+
     def drain(self) -> None:
         """Write the messages already received by the middleware (call after spinning)."""
         self.discovery_timer.cancel()
+        self.report_timer.cancel()
         deadline = time.monotonic() + DRAIN_TIMEOUT_S
         while time.monotonic() < deadline:
             before = self.bag.message_count
@@ -178,14 +258,16 @@ class RecorderNode(Node):
             self._skipped.add(topic)
             self.get_logger().warning(f'not recording {topic}: {reason}')
 
-    def _start_topic(self, topic: str, type_name: str) -> None:
+    def _start_topic(self, topic: str, type_name: str, latched: bool = False) -> None:
         try:
             message_class(type_name)
             self.bag.definitions.full_text(type_name)
         except ValueError as exc:
             self._skip(topic, str(exc))
             return
-        self._topics[topic] = _Subscribed(type_name)
+        state = self._topics[topic] = _Subscribed(type_name, latched)
+        for key in self._recovered_keys.pop(topic, ()):  # copied from the unfinished bag
+            state.is_duplicate(key)
         self._adapt(topic)
 
     def _publisher_profiles(self, topic: str, state: _Subscribed) -> list[QoSProfile]:
@@ -197,7 +279,7 @@ class RecorderNode(Node):
     def _adapt(self, topic: str) -> None:
         state = self._topics[topic]
         profiles = self._publisher_profiles(topic, state)
-        key = adapted_qos_key(profiles)
+        key = adapted_qos_key(profiles) if profiles or not state.latched else LATCHED_QOS_KEY
         if state.subscription is not None and (not profiles or key == state.qos_key):
             return
         old = state.subscription  # kept until the new one exists: no gap, duplicates dropped
@@ -227,13 +309,14 @@ class RecorderNode(Node):
         log_ns, publish_ns, sequence = message_times(info)
         state = self._topics[topic]
         # A re-created transient_local subscription gets the publishers' history again.
-        if state.is_duplicate((publish_ns, sequence, len(data), hash(data))):
+        if state.is_duplicate(_message_key(publish_ns, sequence, data)):
             return
         if not self.bag.has_topic(topic):
             if not state.offered:
                 self._publisher_profiles(topic, state)
             self.bag.add_topic(topic, state.type_name, state.offered)
         self.bag.write(topic, data, log_ns, publish_ns, sequence)
+        self._note_publish(topic, publish_ns)
 
 
 def _finish(node: RecorderNode) -> None:

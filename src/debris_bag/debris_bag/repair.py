@@ -25,7 +25,7 @@ from pathlib import Path
 import shutil
 import struct
 import sys
-from typing import BinaryIO, Iterator
+from typing import BinaryIO, Callable, Iterator
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
@@ -155,8 +155,12 @@ class TruncatedMcapReader:
         return record
 
 
-class _RecordedDefinitions(MessageDefinitionSource):
-    """Definition texts taken from the damaged file's schemas (not from the ament index)."""
+class RecordedDefinitions(MessageDefinitionSource):
+    """Definition texts taken from a damaged file's schemas first, else the installed ones.
+
+    A repair only writes types whose schema it read; a resumed recording (:func:`resume_bag`)
+    also records live topics, whose definitions come from the ament index.
+    """
 
     def __init__(self) -> None:
         super().__init__()
@@ -164,9 +168,12 @@ class _RecordedDefinitions(MessageDefinitionSource):
 
     def full_text(self, type_name: str) -> str:
         key = normalize_type_name(type_name)
-        if key not in self.recorded:
-            raise ValueError(f'no recorded schema for {key}')
-        return self.recorded[key]
+        if key in self.recorded:
+            return self.recorded[key]
+        try:
+            return super().full_text(key)
+        except ValueError:
+            raise ValueError(f'no recorded schema for {key}') from None
 
     def type_hash(self, type_name: str) -> str:
         try:
@@ -260,7 +267,8 @@ def _first_compression(path: Path, size: int) -> str:
 
 
 def _copy_records(reader: TruncatedMcapReader, writer: BagWriter,
-                  definitions: _RecordedDefinitions, report: RepairReport) -> None:
+                  definitions: RecordedDefinitions, report: RepairReport,
+                  on_message: Callable[[str, Message], None] | None = None) -> None:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     added: dict[int, str] = {}
@@ -286,10 +294,12 @@ def _copy_records(reader: TruncatedMcapReader, writer: BagWriter,
             writer.write(topic, record.data, record.log_time, record.publish_time,
                          record.sequence)
             report.message_counts[topic] = report.message_counts.get(topic, 0) + 1
+            if on_message is not None:
+                on_message(topic, record)
 
 
 def _add_channel(channel_id: int, channels: dict[int, Channel], schemas: dict[int, Schema],
-                 writer: BagWriter, definitions: _RecordedDefinitions) -> str | None:
+                 writer: BagWriter, definitions: RecordedDefinitions) -> str | None:
     channel = channels.get(channel_id)
     if channel is None or channel.schema_id not in schemas:
         return None
@@ -338,7 +348,7 @@ def repair_bag(bag: str | os.PathLike, force: bool = False) -> RepairReport:
     stem = (mcap_path.name[:-len(MCAP_NAME_TAIL)] if mcap_path.name.endswith(MCAP_NAME_TAIL)
             else mcap_path.stem)
     tmp = bag_dir / f'{TMP_DIR_PREFIX}{os.getpid()}'
-    definitions = _RecordedDefinitions()
+    definitions = RecordedDefinitions()
     try:
         writer = BagWriter(tmp, BagWriterConfig(compression=compression),
                            definitions=definitions, name=stem)
@@ -365,6 +375,58 @@ def repair_bag(bag: str | os.PathLike, force: bool = False) -> RepairReport:
         shutil.rmtree(tmp, ignore_errors=True)
     report.mcap_path, report.damaged_path, report.rewritten = target, damaged, True
     return report
+
+
+def unfinished_bag(bag_dir: str | os.PathLike) -> bool:
+    """True if ``bag_dir`` holds a bag its writer never finished (MCAP, no metadata.yaml)."""
+    path = Path(bag_dir)
+    return (path.is_dir() and not (path / METADATA_FILE).exists()
+            and any(path.glob('*.mcap')))
+
+
+def resume_bag(bag_dir: str | os.PathLike, writer_factory: Callable[[RecordedDefinitions],
+               BagWriter], on_message: Callable[[str, Message], None] | None = None
+               ) -> tuple[BagWriter, RepairReport]:
+    """Continue the unfinished bag at ``bag_dir``: its complete records first, then new ones.
+
+    The unfinished folder (a recorder killed with SIGKILL) is moved aside to
+    ``<bag_dir>.damaged`` (``.damaged-2``, ... if taken) and kept; ``writer_factory(defs)``
+    opens the new :class:`BagWriter` on ``bag_dir`` with those definitions; every complete
+    record of the old file is copied into it (``on_message(topic, record)`` for each message)
+    and the open writer is returned with what was recovered, ready for the messages that
+    follow. An old file that is not MCAP at all (killed before its header) or whose first
+    record is damaged gives nothing back (the report's ``stop_reason`` says why); ValueError
+    with a one-line message only if the folder cannot be moved.
+    """
+    bag_dir = Path(bag_dir)
+    mcap_path = find_mcap_file(bag_dir, trust_metadata=False)
+    aside = bag_dir.with_name(bag_dir.name + DAMAGED_SUFFIX)
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = bag_dir.with_name(f'{bag_dir.name}{DAMAGED_SUFFIX}-{n}')
+    try:
+        size = mcap_path.stat().st_size
+        os.replace(bag_dir, aside)
+    except OSError as exc:
+        raise ValueError(f'{bag_dir}: cannot move the unfinished bag aside: '
+                         f'{exc.strerror}') from None
+    old = aside / mcap_path.name
+    report = RepairReport(bag_dir=bag_dir, mcap_path=old, damaged_path=old, file_bytes=size,
+                          rewritten=True)
+    definitions = RecordedDefinitions()
+    writer = writer_factory(definitions)
+    report.mcap_path = writer.mcap_path
+    try:
+        with open(old, 'rb') as stream:
+            reader = TruncatedMcapReader(stream, size)
+            _copy_records(reader, writer, definitions, report, on_message)
+    except (OSError, ValueError) as exc:
+        report.stop_reason = str(getattr(exc, 'strerror', None) or exc)
+        return writer, report
+    report.complete, report.stop_reason = reader.complete, reader.stop_reason
+    report.valid_bytes, report.chunks = reader.valid_bytes, reader.chunks
+    return writer, report
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -56,6 +56,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 
 from debris_analysis.recording import TopicNames
+from debris_bag.qos import message_times
 from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
 from debris_bringup.params import (check_mode_params, check_namespace, describe_graph,
@@ -64,36 +65,64 @@ from debris_bringup.params import (check_mode_params, check_namespace, describe_
                                    VIEWER)
 from debris_bringup.processes import Graph
 from debris_core import topics
+from debris_core.topics import STATE_COMPLETE
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
 from debris_core.config import ConfigError
 
 MAX_RESPAWNS = 3     # restarts of one --respawn process per run
+RECORDING_WAIT_S = 30.0  # s, wall: at most this long for the recorder to hold the final status
 CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present) in FC runs
 VIEW_ADDRESS = re.compile(r'live view on (ws://\S+)')  # the line the live view logs
 
 
 class StatusMonitor(Node):
-    """Follows /mission/status for the launcher (the launcher's own small node)."""
+    """Follows /mission/status and /recorder/status for the launcher (its own small node)."""
 
     def __init__(self, status_topic: str = topics.MISSION_STATUS_TOPIC,
                  clock_topic: str = topics.CLOCK_TOPIC) -> None:
         super().__init__('mission_launcher')
         self.clock_topic = clock_topic
+        self.status_topic = status_topic
         self.values: dict[str, str] | None = None
         self.message = ''
+        self.status_publish_ns: int | None = None  # publish time of the status in ``values``
+        self.recorded: dict[str, int] = {}  # topic -> newest publish time the bag holds, ns
         self.create_subscription(DiagnosticArray, status_topic, self._on_status,
                                  contract.LATCHED_QOS)
+        self.create_subscription(DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
+                                 self._on_recorder, contract.LATCHED_QOS)
 
     def clock_publishers(self) -> int:
         """Return the number of /clock publishers in the graph."""
         return len(self.get_publishers_info_by_topic(self.clock_topic))
 
-    def _on_status(self, msg: DiagnosticArray) -> None:
-        values = diagnostic_values(msg, 'mission')
+    def _on_status(self, msg: DiagnosticArray, info: dict) -> None:
+        values = diagnostic_values(msg, topics.MISSION_STATUS_NAME)
         if values is not None:
             self.values = values
             self.message = msg.status[0].message
+            self.status_publish_ns = message_times(info)[1]
+
+    def _on_recorder(self, msg: DiagnosticArray) -> None:
+        values = diagnostic_values(msg, topics.RECORDER_STATUS_NAME) or {}
+        try:
+            self.recorded = {k: int(v) for k, v in values.items() if k.startswith('/')}
+        except ValueError:
+            pass  # not this project's recorder: nothing to wait for
+
+    def behind(self, streams: list[str]) -> list[str]:
+        """Topics the recorder has not written up to the last status seen (see module doc).
+
+        The mission status itself, and each stream the bag already holds that still has a
+        publisher: the stream's writer published past that status.
+        """
+        if self.status_publish_ns is None:
+            return []
+        target = self.status_publish_ns
+        late = [] if self.recorded.get(self.status_topic, -1) >= target else [self.status_topic]
+        return late + [t for t in streams if t in self.recorded and self.recorded[t] < target
+                       and self.count_publishers(t) > 0]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -136,6 +165,7 @@ def run(args: argparse.Namespace) -> int:
         for spec in specs:  # the recorder first: it records the real (remapped) names
             graph.start(spec)
         outcome = supervise(args, graph, monitor, simulator, t0 + args.timeout)
+        wait_for_recording(monitor, graph, [names.odom, names.accel_cmd, names.nmpc_status])
     finally:
         # The recorder first: the graph keeps the vehicle under control (the NMPC holds it on
         # the last goal) and every latched writer stays alive while the recorder drains, so
@@ -150,8 +180,30 @@ def run(args: argparse.Namespace) -> int:
     plant = params.get(prefix + SIMULATOR, {}).get('ros__parameters', {})
     controller = params.get(prefix + 'nmpc_controller', {}).get('ros__parameters', {})
     a_max = plant.get('a_max', controller.get('nmpc', {}).get('a_max'))
-    return report(run_dir, bag_dir, graph, names, plot=not args.no_plot,
-                  a_max=a_max)
+    return report(run_dir, bag_dir, graph, names, plot=not args.no_plot, a_max=a_max,
+                  outcome=outcome)
+
+
+def wait_for_recording(monitor: StatusMonitor, graph: Graph, streams: list[str],
+                       deadline_s: float = RECORDING_WAIT_S) -> bool:
+    """Before the recorder is stopped: wait until it holds the last status the launcher saw.
+
+    The recorder reports the newest publish time it wrote per topic (``/recorder/status``);
+    the wait ends when its mission status reaches the one the outcome was decided on and every
+    stream it records with a live publisher is past it (so the samples around the final status
+    are in the bag too), when the recorder died, or after ``deadline_s`` of wall time with one
+    warning line naming what is missing. Returns True if the bag holds it all.
+    """
+    deadline = time.monotonic() + deadline_s
+    while (late := monitor.behind(streams)) and time.monotonic() < deadline:
+        if not graph.alive(RECORDER[2]):
+            return False
+        rclpy.spin_once(monitor, timeout_sec=0.05)
+    if late:
+        print(f'mission: warning: the recorder did not write {", ".join(late)} up to the '
+              f'final status within {deadline_s:g} s: stopping it anyway (the bag may end '
+              f'before the outcome)', file=sys.stderr, flush=True)
+    return not late
 
 
 def check_view() -> None:
@@ -220,8 +272,13 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
 
 
 def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None = None,
-           plot: bool = True, a_max: float | None = None) -> int:
-    """Compute metrics (and the plots) from the recording; return the exit status."""
+           plot: bool = True, a_max: float | None = None, outcome: str | None = None) -> int:
+    """Compute metrics (and the plots) from the recording; return the exit status.
+
+    The exit status is the bag's (the metrics' ``success``). If the live ``outcome`` and the
+    bag disagree (COMPLETE live but not in the bag, or the other way round), one warning line
+    says so and ``metrics.json`` keeps both (``live_outcome``).
+    """
     from debris_analysis.metrics import compute_metrics
     from debris_analysis.report import format_table, METRICS_FILE
 
@@ -246,6 +303,15 @@ def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None
         return EXIT_FAILED
     print(format_table(metrics))
     print(f'wrote {written} in {run_dir}; bag {bag_dir}')
+    if outcome is not None:
+        live_complete = outcome == STATE_COMPLETE
+        if live_complete != (metrics.get('final_state') == STATE_COMPLETE):
+            print(f'mission: warning: the live outcome was {outcome} but the bag\'s final '
+                  f'state is {metrics.get("final_state")} (success from the bag: '
+                  f'{"yes" if metrics.get("success") else "no"})', file=sys.stderr,
+                  flush=True)
+        metrics['live_outcome'] = outcome
+        (run_dir / METRICS_FILE).write_text(json.dumps(metrics, indent=2) + '\n')
     return EXIT_OK if metrics.get('success') else EXIT_FAILED
 
 

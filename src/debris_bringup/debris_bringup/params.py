@@ -197,12 +197,15 @@ def check_mode_params(path: Path, user: dict, simulator: bool) -> None:
 
 
 def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: Path,
-                   simulator: bool = True, sim_time: bool = True) -> dict:
+                   simulator: bool = True, sim_time: bool = True,
+                   remaps: dict[str, str] | None = None) -> dict:
     """Merge the user's parameters with what the run derives from the world file and mode.
 
     In simulator runs the simulator starts at rest at the world's dock; in flight-computer
     runs (``simulator`` False) there is no simulator section and the flight computer owns the
-    state. ``sim_time`` sets ``use_sim_time`` of the queue, planner and NMPC.
+    state. ``sim_time`` sets ``use_sim_time`` of the queue, planner and NMPC. The recorder
+    resumes its bag if it is restarted (``--respawn recorder``) and, with ``remaps``, records
+    the contract under the remapped names from the start (latched ones transient_local).
     """
     params = copy.deepcopy(user)
 
@@ -225,7 +228,9 @@ def mission_params(user: dict, world_file: Path, dim: int, dock: list, bag_dir: 
         section(name).setdefault('await_nodes', list(AWAITED_BY_STREAMS))
     if not simulator:  # the commands go to the flight computer, whose nodes are its own
         section('nmpc_controller').setdefault('await_consumers', False)
-    section('recorder')['output_dir'] = str(bag_dir)
+    recorder = section(RECORDER[2])
+    recorder['output_dir'] = str(bag_dir)
+    recorder['resume'] = True  # a restarted recorder continues the bag a killed one left
     return params
 
 
@@ -270,6 +275,16 @@ def describe_graph(world_file: Path, user: dict, params_file: Path, bag_dir: Pat
     if not view:  # the file holds the sections of the nodes that run
         params.pop(VIEWER[2], None)
     remaps = dict(remaps or {})
+    if record and (remaps or namespace != '/'):  # the run's names from the start
+        recorder = params[RECORDER[2]]['ros__parameters']
+        names = topic_names(remaps, namespace)
+        run_name = {topic: getattr(names, field) for topic, field in REMAPPABLE.items()
+                    if field is not None}
+        if remaps:
+            recorder.setdefault('topics', [
+                f'{run_name.get(name, topics.in_namespace(name, namespace))}:{kind}'
+                for name, kind in topics.TOPIC_TYPES.items()])
+        recorder.setdefault('latched_topics', [run_name[name] for name in topics.LATCHED_TOPICS])
     common = ('--params-file', str(params_file))
     specs = []
     if record:

@@ -63,6 +63,10 @@ class Graph:
         self.procs[name] = proc
         (self.logs / f'{name}.pid').write_text(f'{proc.pid}\n', encoding='utf-8')
 
+    def alive(self, name: str) -> bool:
+        """True while the named process runs."""
+        return name in self.procs and self.procs[name].poll() is None
+
     def dead(self) -> list[tuple[str, int]]:
         """Return the processes that exited, with their exit codes."""
         return [(n, p.returncode) for n, p in self.procs.items() if p.poll() is not None]

@@ -22,6 +22,7 @@ CLOCK_TOPIC = '/clock'                 # rosgraph_msgs/Clock
 # TF is namespaced with the graph, as multi-robot ROS systems (Nav2) remap it: one tree each
 TF_TOPIC = '/tf'                       # tf2_msgs/TFMessage, map -> chaser at the odometry rate
 TF_STATIC_TOPIC = '/tf_static'         # tf2_msgs/TFMessage, latched map -> dock, map -> targets
+RECORDER_STATUS_TOPIC = '/recorder/status'  # diagnostic_msgs/DiagnosticArray, 'recorder'
 
 GLOBAL_TOPICS = (CLOCK_TOPIC, DIAGNOSTICS_TOPIC)  # absolute in every node (ROS conventions)
 
@@ -64,10 +65,16 @@ CONSUMERS = {
     CLOCK_TOPIC: (),
 }
 
+# The topics published transient_local (debris_core.ros.contract.LATCHED_QOS): a late
+# subscriber (a restarted node, the recorder) gets the last message.
+LATCHED_TOPICS = (TARGETS_TOPIC, OBSTACLES_TOPIC, PATH_TOPIC, MISSION_STATUS_TOPIC,
+                  TF_STATIC_TOPIC)
+
 # Names of the DiagnosticStatus entries (diagnostic_msgs/DiagnosticStatus.name).
 MISSION_STATUS_NAME = 'mission'                 # on /mission/status
 NMPC_STATUS_NAME = 'nmpc'                       # on /nmpc/status
 NMPC_DIAGNOSTIC_NAME = 'nmpc_controller: control'  # fault counters on /diagnostics
+RECORDER_STATUS_NAME = 'recorder'               # on /recorder/status
 OBSTACLE_NAMESPACE = 'obstacles'                # Marker.ns of the obstacle spheres
 
 # /mission/status states (the planner's state machine; the headless loop adds TIMEOUT).
