@@ -23,9 +23,11 @@ N_LEO = mean_motion_from_altitude(450e3)  # rad/s
 class Commander:
     """A test node answering every odometry sample with a fixed (possibly bad) command."""
 
-    def __init__(self, node, command):
+    def __init__(self, node, command, frame_id='map', ahead_ns=0):
         self.node = node
         self.command = command
+        self.frame_id = frame_id    # the command's frame (the simulator's is 'map')
+        self.ahead_ns = ahead_ns    # stamp the command this far after the odometry it answers
         self.odom = []
         self.pub = node.create_publisher(AccelStamped, topics.ACCEL_CMD_TOPIC,
                                          contract.STREAM_QOS)
@@ -35,7 +37,8 @@ class Commander:
     def on_odom(self, msg):
         self.odom.append(msg)
         cmd = AccelStamped()
-        cmd.header.stamp = msg.header.stamp
+        cmd.header.stamp = convert.time_msg_ns(convert.time_ns(msg.header.stamp) + self.ahead_ns)
+        cmd.header.frame_id = self.frame_id
         cmd.accel.linear.x, cmd.accel.linear.y = self.command[:2]
         if len(self.command) == 3:
             cmd.accel.linear.z = self.command[2]
@@ -85,6 +88,23 @@ def test_nan_command_is_rejected_and_never_reaches_the_state():
     assert spin_until(ex, lambda: sim.rejected >= 2)
     assert sim.sim.steps == 0 and np.all(np.isfinite(sim.sim.x))
     assert {convert.time_ns(m.header.stamp) for m in commander.odom} == {0}
+    ex.shutdown()
+    sim.destroy_node()
+    helper.destroy_node()
+
+
+@pytest.mark.parametrize('frame_id, ahead_ns', [('odom', 0), ('map', 100_000_000)],
+                         ids=['other_frame', 'stamped_ahead'])
+def test_command_in_another_frame_or_stamped_ahead_is_rejected(frame_id, ahead_ns):
+    sim = make_sim(await_consumers=False, await_nodes=['commander'], lockstep_timeout_s=0.2,
+                   command_timeout_s=0.1)
+    helper = rclpy.create_node('commander')
+    Commander(helper, (0.1, 0.0), frame_id=frame_id, ahead_ns=ahead_ns)
+    ex = SingleThreadedExecutor()
+    ex.add_node(sim)
+    ex.add_node(helper)
+    assert spin_until(ex, lambda: sim.rejected >= 2)
+    assert sim.cmd is None and not sim.started   # never applied, the clock never started
     ex.shutdown()
     sim.destroy_node()
     helper.destroy_node()

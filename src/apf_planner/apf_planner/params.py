@@ -24,6 +24,9 @@ class PlannerParams:
     """The mission starts once the status consumer (the NMPC) subscribes, by name ..."""
     await_nodes: tuple[str, ...] = ()
     """... and these nodes (e.g. the recorder)."""
+    start_leg: int = setting(0, range=(0, 1_000_000))
+    """Leg the mission starts at: 0, or the last reported leg when a supervisor restarts the
+    planner mid-mission (the launcher's --respawn); that leg is planned from the odometry."""
     odometry: OdometryInput = setting(default_factory=OdometryInput, flatten=True)
     """Odometry subscription and plausibility limits (top-level parameters)."""
     apf: ApfConfig = setting(default_factory=ApfConfig)

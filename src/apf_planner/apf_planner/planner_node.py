@@ -44,7 +44,9 @@ class PlannerNode(Node):
         p = self.params
         self.dim = p.dim
         self.supervisor = MissionSupervisor(ApfLegPlanner(p.apf), p.capture_radius_m,
-                                            p.capture_speed_mps, p.dim)
+                                            p.capture_speed_mps, p.dim, p.start_leg)
+        if p.start_leg:
+            self.get_logger().warn(f'resuming the mission at leg {p.start_leg}')
         self.frame_id = 'map'
         self.odom: tuple[int, np.ndarray] | None = None   # (stamp ns, state [p, v])
         self.rejected_odom = 0

@@ -16,12 +16,23 @@ Modes:
   initial odometry is re-sent every ``start_resend_period_s`` (wall).
 * ``realtime``: one step per ``dt`` of wall time with the latest command.
 
-A command older than ``command_timeout_s`` of simulated time is not applied (thrusters off).
+A command older than ``command_timeout_s`` of simulated time is not applied (thrusters off);
+a command in another frame than ``frame_id``, with NaN/Inf, or stamped ahead of the simulated
+time (it cannot answer an odometry sample that was not published) is rejected and counted.
+
+The simulator owns the vehicle state: restarted in the middle of a mission (its process was
+killed and a supervisor started it again) it would put the chaser back at
+``initial_position``. Before its first odometry it therefore listens to the latched
+``/mission/status``: once every publisher of it is matched (and ``STATUS_SETTLE_S`` passed for
+the latched sample to arrive), a status of a mission under way (any state but WAITING) makes
+it refuse to start: one line on stderr, exit status 3 (:class:`~debris_core.ros.runner.NodeExit`),
+which the launcher does not restart.
 """
 from __future__ import annotations
 
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -37,11 +48,12 @@ from debris_core.topics import relative
 from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.gates import awaited, missing_subscribers
-from debris_core.ros.runner import run_node
+from debris_core.ros.runner import NodeExit, run_node
 from debris_core.units import NS_PER_S
 
 NODE_NAME = 'chaser_sim'
 POLL_PERIOD_S = 0.005  # s, wall: how often the lockstep watchdog looks at the time-out
+STATUS_SETTLE_S = 0.2  # s, wall: after the status publishers matched, for a latched sample
 
 
 class SimNode(Node):
@@ -73,6 +85,11 @@ class SimNode(Node):
         self.tf_pub = self.create_publisher(TFMessage, relative(topics.TF_TOPIC), contract.TF_QOS)
         self.cmd_sub = self.create_subscription(AccelStamped, relative(topics.ACCEL_CMD_TOPIC),
                                                 self._on_command, contract.STREAM_QOS)
+        self.status_sub = self.create_subscription(
+            DiagnosticArray, relative(topics.MISSION_STATUS_TOPIC), self._on_mission_status,
+            contract.LATCHED_QOS)
+        self.published = False          # the first odometry went out (the state is ours)
+        self.status_matched_at: float | None = None  # wall time every status writer matched
         self.step_gc = self.create_guard_condition(self._on_step_ready)
         self.odom_awaited = awaited(self, topics.ODOM_TOPIC, p.await_consumers, p.await_nodes)
 
@@ -90,9 +107,41 @@ class SimNode(Node):
         self.params = params
 
     # -- subscription: convert and store -------------------------------------------------
+    def _on_mission_status(self, msg: DiagnosticArray) -> None:
+        if self.published:
+            return  # this simulator's own mission
+        values = convert.diagnostic_values(msg, topics.MISSION_STATUS_NAME) or {}
+        state = values.get('state', topics.STATE_WAITING)
+        if state != topics.STATE_WAITING:
+            t_s = int(values.get('odom_stamp', 0)) / NS_PER_S if values.get(
+                'odom_stamp', '').isdigit() else 0.0
+            raise NodeExit(
+                f'refused to start: a mission is under way (/mission/status {state}, leg '
+                f'{values.get("leg", "?")} of {values.get("legs_total", "?")}, t = {t_s:.1f} '
+                f's): the simulator owns the vehicle state and would put the chaser back at '
+                f'initial_position {list(self.params.initial_position)}; start a new mission')
+
+    def _may_start(self) -> bool:
+        """True once no latched status of a mission under way can still arrive (module doc)."""
+        writers = self.count_publishers(relative(topics.MISSION_STATUS_TOPIC))
+        if writers == 0:
+            return True  # no planner: nothing under way
+        if self.status_sub.get_publisher_count() < writers:
+            self.status_matched_at = None
+            return False
+        if self.status_matched_at is None:
+            self.status_matched_at = time.monotonic()
+        return time.monotonic() - self.status_matched_at >= STATUS_SETTLE_S
+
     def _on_command(self, msg: AccelStamped) -> None:
         try:
             u = convert.accel_from_msg(msg, self.dim)
+            if msg.header.frame_id != self.params.frame_id:
+                raise ValueError(f'frame {msg.header.frame_id!r}, expected '
+                                 f'{self.params.frame_id!r}')
+            if convert.time_ns(msg.header.stamp) > self.sim.t_ns:
+                raise ValueError(f'stamped {convert.time_ns(msg.header.stamp) / NS_PER_S:.3f} '
+                                 f's, ahead of the simulated time {self.sim.t:.3f} s')
         except ValueError as exc:
             self.rejected += 1
             self.get_logger().warn(f'rejected command: {exc}', throttle_duration_sec=1.0)
@@ -115,9 +164,11 @@ class SimNode(Node):
         now = time.monotonic()
         if not self.started:
             missing = missing_subscribers(self, self.odom_pub, self.odom_awaited)
-            if missing:
-                self.get_logger().info(f'waiting for {", ".join(sorted(set(missing)))} before '
-                                       f'the first odometry', throttle_duration_sec=5.0)
+            if missing or not (self.published or self._may_start()):
+                if missing:
+                    self.get_logger().info(f'waiting for {", ".join(sorted(set(missing)))} before '
+                                           f'the first odometry',
+                                           throttle_duration_sec=5.0)
                 return
             if now - self.last_publish_wall >= self.params.start_resend_period_s:
                 self._publish()
@@ -131,7 +182,8 @@ class SimNode(Node):
             self._advance(self._held_command())
 
     def _realtime_tick(self) -> None:
-        self._advance(self._held_command())
+        if self.published or self._may_start():
+            self._advance(self._held_command())
 
     def _held_command(self) -> np.ndarray:
         age_s = (self.sim.t_ns - self.cmd_stamp_ns) / NS_PER_S
@@ -162,6 +214,7 @@ class SimNode(Node):
             self.tf_pub.publish(TFMessage(transforms=[convert.transform_msg(
                 self.sim.x[:self.dim], stamp, p.frame_id, p.child_frame_id)]))
         self.last_publish_wall = time.monotonic()
+        self.published = True
 
 
 def main(args: list[str] | None = None) -> int:

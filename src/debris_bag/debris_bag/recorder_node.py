@@ -172,8 +172,8 @@ class RecorderNode(Node):
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.discovery_timer = self.create_timer(self.discovery_period, self._discover,
                                                  clock=self._wall)
-        self.status_pub = self.create_publisher(DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
-                                                contract.LATCHED_QOS)
+        self.status_pub = self.create_publisher(  # in the node's namespace, like the graph's
+            DiagnosticArray, topics.relative(topics.RECORDER_STATUS_TOPIC), contract.LATCHED_QOS)
         self._reported = -1
         self.report_timer = self.create_timer(REPORT_PERIOD_S, self._report, clock=self._wall)
         self.get_logger().info(
@@ -201,7 +201,8 @@ class RecorderNode(Node):
                 raise ValueError(f'parameter latched_topics: {name!r} must be an absolute name')
         if not isinstance(self.resume, bool):
             raise ValueError('parameter resume must be a bool')
-        self.exclude = list(self.exclude) + [topics.RECORDER_STATUS_TOPIC]  # its own report
+        self.exclude = list(self.exclude) + [  # its own report
+            self.resolve_topic_name(topics.relative(topics.RECORDER_STATUS_TOPIC))]
         return [(n, t) for n, t in always if n not in self.exclude]
 
     # --- stopping --------------------------------------------------------------------------

@@ -23,11 +23,29 @@ Two modes:
   (default: nodes on the system clock, no /clock) or ``--sim-time`` (the flight computer
   publishes /clock).
 
+Network (:mod:`debris_bringup.network`): a simulator run is isolated, on a ROS domain no
+participant on this machine uses and with localhost-only discovery (``--open-network``: the
+caller's ``ROS_DOMAIN_ID`` and discovery settings, e.g. to watch the run from another
+shell); a flight-computer run uses the caller's settings, which must reach the flight
+computer (same ``ROS_DOMAIN_ID``; ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` or
+``ROS_STATIC_PEERS`` if it is another machine). ``commands.txt`` records them.
+
 ``--respawn NODE`` restarts a graph process that dies (same command, at most
-``MAX_RESPAWNS`` times), as a supervisor on a vehicle would. The recorder runs in both modes.
+``MAX_RESPAWNS`` times), as a supervisor on a vehicle would: the planner is told the leg to
+resume at (the last ``/mission/status``), the recorder continues its bag (its complete chunks
+are kept), queue and NMPC pick up from the latched topics and the odometry; a restarted
+simulator refuses a mission under way (exit status 3, not restarted again: the mission ends
+with its one-line reason). The recorder runs in both modes.
 ``--view`` also starts the live view (``debris_viz live_view``: the run in Foxglove on
 ``ws://localhost:8765``, section ``live_view`` of the parameter file); without it nothing of
 the run depends on the live view or the Foxglove SDK.
+
+Ending: once the outcome is known (COMPLETE, FAILED, a process that died, the time-out) the
+launcher waits until the recorder reports (``/recorder/status``) that the bag holds the last
+status it saw and the streams past it (at most ``RECORDING_WAIT_S``, else one warning line),
+then stops the recorder, then the graph. The exit status comes from the bag's metrics; if the
+live outcome and the bag disagree, one warning line says so (``metrics.json`` keeps
+``live_outcome``). A bag a dead recorder left unfinished is repaired before the metrics.
 
 It exits 0 only if every target was visited, the chaser is back at the dock and nothing
 collided; 1 if the mission failed; 2 on bad input (world or parameter file, arguments).
@@ -42,6 +60,7 @@ import argparse
 import datetime
 import importlib.util
 import json
+import os
 from pathlib import Path
 import re
 import signal
@@ -57,21 +76,27 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from debris_analysis.recording import TopicNames
 from debris_bag.qos import message_times
+from debris_bag.repair import repair_bag, unfinished_bag
 from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
+from debris_bringup.network import (describe, isolated_network, NETWORK_VARIABLES,
+                                    process_network, with_network)
 from debris_bringup.params import (check_mode_params, check_namespace, describe_graph,
                                    EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, load_params,
                                    parse_remaps, RECORDER, SIMULATOR, topic_names, UserError,
                                    VIEWER)
 from debris_bringup.processes import Graph
 from debris_core import topics
-from debris_core.topics import STATE_COMPLETE
+from debris_core.topics import STATE_COMPLETE, STATE_EXECUTING, STATE_PLANNING
+from debris_core.ros.runner import EXIT_REFUSED
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
 from debris_core.config import ConfigError
 
 MAX_RESPAWNS = 3     # restarts of one --respawn process per run
 RECORDING_WAIT_S = 30.0  # s, wall: at most this long for the recorder to hold the final status
+PLANNER = 'apf_planner'  # the node whose restart needs the mission's progress (resume_args)
+RESUMABLE_STATES = (STATE_PLANNING, STATE_EXECUTING)
 CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present) in FC runs
 VIEW_ADDRESS = re.compile(r'live view on (ws://\S+)')  # the line the live view logs
 
@@ -80,7 +105,8 @@ class StatusMonitor(Node):
     """Follows /mission/status and /recorder/status for the launcher (its own small node)."""
 
     def __init__(self, status_topic: str = topics.MISSION_STATUS_TOPIC,
-                 clock_topic: str = topics.CLOCK_TOPIC) -> None:
+                 clock_topic: str = topics.CLOCK_TOPIC,
+                 recorder_topic: str = topics.RECORDER_STATUS_TOPIC) -> None:
         super().__init__('mission_launcher')
         self.clock_topic = clock_topic
         self.status_topic = status_topic
@@ -90,7 +116,7 @@ class StatusMonitor(Node):
         self.recorded: dict[str, int] = {}  # topic -> newest publish time the bag holds, ns
         self.create_subscription(DiagnosticArray, status_topic, self._on_status,
                                  contract.LATCHED_QOS)
-        self.create_subscription(DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
+        self.create_subscription(DiagnosticArray, recorder_topic,
                                  self._on_recorder, contract.LATCHED_QOS)
 
     def clock_publishers(self) -> int:
@@ -142,38 +168,48 @@ def run(args: argparse.Namespace) -> int:
     nodes = [s.name for s in specs if s.name != RECORDER[2]]
     if args.view:
         check_view()
+    known = [s.name for s in specs]  # the recorder can be respawned too
     for name in args.respawn:
-        if name not in nodes:
+        if name not in known:
             raise UserError(f'--respawn {name}: not a node of this run (nodes: '
-                            f'{", ".join(nodes)})')
+                            f'{", ".join(known)})')
     logs = run_dir / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     params_file.write_text(yaml.safe_dump(params, sort_keys=True), encoding='utf-8')
+    # simulator runs are isolated unless opened; flight-computer runs use the caller's network
+    network = isolated_network() if simulator and not args.open_network else {}
+    node_env = with_network(os.environ, network)
     commands_file = run_dir / 'commands.txt'
-    commands_file.write_text('', encoding='utf-8')
+    commands_file.write_text(
+        '# environment: ' + ' '.join(f'{k}={node_env.get(k, "")}' for k in NETWORK_VARIABLES)
+        + '\n', encoding='utf-8')
     mode = 'simulator' if simulator else 'flight computer (no simulator)'
-    print(f'run folder: {run_dir} ({mode}, nodes on {args.clock} time)', flush=True)
+    print(f'run folder: {run_dir} ({mode}, nodes on {args.clock} time, '
+          f'{describe(node_env)})', flush=True)
 
-    rclpy.init(args=[])  # not sys.argv: rcl would take --remap's FROM:=TO for itself
-    names = topic_names(remaps, namespace)
-    monitor = StatusMonitor(names.mission_status, topics.in_namespace(topics.CLOCK_TOPIC,
-                                                                      namespace))
-    graph = Graph(logs, commands_file)
-    outcome = 'timeout'
-    t0 = time.monotonic()
-    try:
-        for spec in specs:  # the recorder first: it records the real (remapped) names
-            graph.start(spec)
-        outcome = supervise(args, graph, monitor, simulator, t0 + args.timeout)
-        wait_for_recording(monitor, graph, [names.odom, names.accel_cmd, names.nmpc_status])
-    finally:
-        # The recorder first: the graph keeps the vehicle under control (the NMPC holds it on
-        # the last goal) and every latched writer stays alive while the recorder drains, so
-        # the bag ends with the state the launcher saw.
-        graph.stop([RECORDER[2]])
-        graph.stop(nodes)
-        monitor.destroy_node()
-        rclpy.try_shutdown()
+    with process_network(network):  # the launcher's own node on the graph's network
+        rclpy.init(args=[])  # not sys.argv: rcl would take --remap's FROM:=TO for itself
+        names = topic_names(remaps, namespace)
+        monitor = StatusMonitor(names.mission_status,
+                                topics.in_namespace(topics.CLOCK_TOPIC, namespace),
+                                topics.in_namespace(topics.RECORDER_STATUS_TOPIC, namespace))
+        graph = Graph(logs, commands_file, env=node_env)
+        outcome = 'timeout'
+        t0 = time.monotonic()
+        try:
+            for spec in specs:  # the recorder first: it records the real (remapped) names
+                graph.start(spec)
+            outcome = supervise(args, graph, monitor, simulator, t0 + args.timeout)
+            wait_for_recording(monitor, graph,
+                               [names.odom, names.accel_cmd, names.nmpc_status])
+        finally:
+            # The recorder first: the graph keeps the vehicle under control (the NMPC holds
+            # it on the last goal) and every latched writer stays alive while the recorder
+            # drains, so the bag ends with the state the launcher saw.
+            graph.stop([RECORDER[2]])
+            graph.stop(nodes)
+            monitor.destroy_node()
+            rclpy.try_shutdown()
     wall = time.monotonic() - t0
     print(f'mission outcome: {outcome} ({wall:.1f} s wall)', flush=True)
     prefix = '' if namespace == '/' else f'{namespace}/'
@@ -238,10 +274,11 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
             detail = graph.last_line(name)
             if code == EXIT_BAD_INPUT:
                 raise UserError(detail)
-            if name in args.respawn and graph.respawns.get(name, 0) < MAX_RESPAWNS:
+            if (name in args.respawn and code != EXIT_REFUSED
+                    and graph.respawns.get(name, 0) < MAX_RESPAWNS):
                 print(f'  {name} exited with status {code}: restarting it '
                       f'({graph.respawns.get(name, 0) + 1}/{MAX_RESPAWNS})', flush=True)
-                graph.restart(name)
+                graph.restart(name, resume_args(name, monitor.values))
                 continue
             return f'{name} exited with status {code}: {detail}'
         if not clock_checked and time.monotonic() >= clock_check_at:
@@ -271,6 +308,19 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
     return 'timeout'
 
 
+def resume_args(name: str, status: dict[str, str] | None) -> list[str]:
+    """ROS arguments a restarted node needs to pick the mission up where it was.
+
+    The planner resumes at the leg of the last ``/mission/status`` (a restarted planner
+    would otherwise fly the tour from its first target again). The other nodes pick up from
+    the latched topics and the current odometry; the recorder resumes its bag (``resume``
+    is set for it in every run); a restarted simulator refuses a mission under way.
+    """
+    if name != PLANNER or not status or status.get('state') not in RESUMABLE_STATES:
+        return []
+    return ['-p', f'start_leg:={int(status.get("leg", 0))}']
+
+
 def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None = None,
            plot: bool = True, a_max: float | None = None, outcome: str | None = None) -> int:
     """Compute metrics (and the plots) from the recording; return the exit status.
@@ -282,6 +332,15 @@ def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None
     from debris_analysis.metrics import compute_metrics
     from debris_analysis.report import format_table, METRICS_FILE
 
+    if unfinished_bag(bag_dir):  # the recorder died (and was not restarted): repair it
+        try:
+            repaired = repair_bag(bag_dir)
+        except ValueError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return EXIT_FAILED
+        print(f'mission: warning: the recorder did not finish the bag (it said: '
+              f'{graph.last_line(RECORDER[2])}): repaired it, {repaired.message_count} '
+              f'messages in {repaired.chunks} complete chunks', file=sys.stderr, flush=True)
     if not (bag_dir / 'metadata.yaml').exists():
         print(f'error: no finished recording in {bag_dir}: recorder said: '
               f'{graph.last_line(RECORDER[2])}', file=sys.stderr)
@@ -344,6 +403,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--namespace', default='/',
                         help='run the whole graph under this namespace (e.g. /c1): its '
                              'topics, nodes, /clock and recording; two chasers share a domain')
+    parser.add_argument('--open-network', dest='open_network', action='store_true',
+                        help='simulator runs: use the environment\'s ROS_DOMAIN_ID and '
+                             'discovery settings (default: a free domain, localhost '
+                             'discovery); flight-computer runs always do')
     parser.add_argument('--respawn', action='append', default=[], metavar='NODE',
                         help='restart this graph node if its process dies (repeatable)')
     parser.add_argument('--view', action='store_true',

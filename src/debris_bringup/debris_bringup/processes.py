@@ -31,8 +31,10 @@ def executable(package: str, name: str) -> Path:
 class Graph:
     """The child processes of one run."""
 
-    def __init__(self, logs: Path, commands_file: Path | None = None) -> None:
+    def __init__(self, logs: Path, commands_file: Path | None = None,
+                 env: dict[str, str] | None = None) -> None:
         self.logs = logs
+        self.base_env = dict(env) if env is not None else dict(os.environ)  # network etc.
         self.commands_file = commands_file
         self.procs: dict[str, subprocess.Popen] = {}
         self.commands: dict[str, list[str]] = {}
@@ -49,16 +51,22 @@ class Graph:
                 f.write(f'{spec.name}: {shlex.join(self.commands[spec.name])}\n')
         self._spawn(spec.name, 'wb')
 
-    def restart(self, name: str) -> None:
-        """Start a process again with the same command (its log is appended to)."""
+    def restart(self, name: str, extra: list[str] | None = None) -> None:
+        """Start a process again with the same command and ``extra`` ROS arguments (e.g.
+        ``['-p', 'start_leg:=2']``, after the parameter file: they take precedence); its log
+        is appended to."""
         self.respawns[name] = self.respawns.get(name, 0) + 1
-        self._spawn(name, 'ab')
+        if extra:
+            with open(self.commands_file or os.devnull, 'a', encoding='utf-8') as f:
+                f.write(f'{name} (restart {self.respawns[name]}): '
+                        f'{shlex.join(self.commands[name] + extra)}\n')
+        self._spawn(name, 'ab', extra or [])
 
-    def _spawn(self, name: str, mode: str) -> None:
+    def _spawn(self, name: str, mode: str, extra: list[str] | None = None) -> None:
         log = open(self.logs / f'{name}.log', mode)
-        proc = subprocess.Popen(self.commands[name], stdout=log, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True,
-                                env=self.env[name])
+        proc = subprocess.Popen(self.commands[name] + list(extra or []), stdout=log,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                start_new_session=True, env=self.env[name])
         log.close()
         self.procs[name] = proc
         (self.logs / f'{name}.pid').write_text(f'{proc.pid}\n', encoding='utf-8')

@@ -9,7 +9,9 @@ and logs what the returned :class:`Observation` says.
 A target counts as visited when the chaser is within ``capture_radius_m`` of it with a speed
 below ``capture_speed_mps``; the next leg is then planned from the chaser's measured state.
 A leg that cannot be planned fails the mission with its reason. Odometry time going backwards
-(a simulator reset) makes the supervisor re-plan the current leg from the new state.
+(a simulator reset) makes the supervisor re-plan the current leg from the new state. A
+supervisor restarted mid-mission (the planner process was restarted) is given the leg to
+start at (``start_leg``): it plans that leg from the measured state.
 """
 from __future__ import annotations
 
@@ -87,8 +89,9 @@ class MissionSupervisor:
     """Runs the tour leg by leg (see the module docstring)."""
 
     def __init__(self, planner: LegPlanner, capture_radius_m: float,
-                 capture_speed_mps: float, dim: int) -> None:
+                 capture_speed_mps: float, dim: int, start_leg: int = 0) -> None:
         self.planner = planner
+        self.start_leg = int(start_leg)                # leg of the first tour (a resumed run)
         self.capture_radius_m = float(capture_radius_m)
         self.capture_speed_mps = float(capture_speed_mps)
         self.dim = int(dim)
@@ -119,7 +122,10 @@ class MissionSupervisor:
         return goal_label(self.leg, self.n_legs) if self.leg < self.n_legs else ''
 
     def set_tour(self, tour: np.ndarray) -> bool:
-        """Take a tour (>= 2 points); True if it replaced a different one (restart at leg 0)."""
+        """Take a tour (>= 2 points); True if it replaced a different one (restart at leg 0).
+
+        The first tour starts at ``start_leg`` (ValueError if the tour has no such leg).
+        """
         tour = np.asarray(tour, dtype=float)
         if tour.ndim != 2 or tour.shape[1] != self.dim or len(tour) < 2:
             raise ValueError(f'tour: needs the dock and at least one target as {self.dim}D '
@@ -127,8 +133,11 @@ class MissionSupervisor:
         if self.tour is not None and np.array_equal(tour, self.tour):
             return False
         restart = self.tour is not None
+        if not restart and not 0 <= self.start_leg < len(tour) - 1:
+            raise ValueError(f'start_leg {self.start_leg}: the tour has legs 0 to '
+                             f'{len(tour) - 2}')
         self.tour = tour
-        self.leg = 0
+        self.leg = 0 if restart else self.start_leg
         self.path = None
         self.path_stamp_ns = NO_PATH
         self.state = STATE_WAITING
