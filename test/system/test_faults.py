@@ -73,7 +73,6 @@ class Watcher:
         assert predicate(self.status), f'the launcher ended before {what}'
 
 
-
 def first_target_visited(status: dict) -> bool:
     return int(status.get('targets_visited', 0)) >= 1 and status.get('state') == 'EXECUTING'
 
