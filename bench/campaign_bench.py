@@ -39,6 +39,7 @@ from typing import Callable, Iterator  # noqa: E402
 
 from tqdm import tqdm  # noqa: E402
 
+from debris_core.config import ConfigError  # noqa: E402
 from debris_core.generator import GeneratorConfig  # noqa: E402
 from debris_eval.campaign import (aggregate, CAMPAIGN_METHODS, CampaignTask,  # noqa: E402
                                   campaign_world, format_tables, stats, tour_length_study)
@@ -179,8 +180,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error('--worlds must be >= 1')
     if args.seed < 0:
         parser.error('--seed must be >= 0')
-    params = load_mission_params(args.params)
-    baseline = load_mission_params(args.baseline_params)
+    try:
+        params = load_mission_params(args.params)
+        baseline = load_mission_params(args.baseline_params)
+    except ConfigError as exc:  # a user's file: one line, exit 2
+        print(f'campaign_bench: error: {exc}', file=sys.stderr)
+        return 2
     gen = GeneratorConfig(n_targets=args.targets, n_obstacles=args.obstacles)
     every = max(1, args.worlds // args.optimum_worlds) if args.optimum_worlds > 0 else 0
     tasks = [CampaignTask(args.seed, i, gen, params, baseline=baseline,

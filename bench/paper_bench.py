@@ -56,6 +56,7 @@ from matplotlib.patches import Circle, Rectangle  # noqa: E402
 import numpy as np  # noqa: E402
 
 from apf_planner.apf import path_is_clear, plan_leg  # noqa: E402
+from debris_core.config import ConfigError  # noqa: E402
 from debris_core.world import load_world, World  # noqa: E402
 from debris_eval.grid_astar import GridAstar, GridConfig  # noqa: E402
 from debris_eval.headless import (flight_metrics, fly_mission,  # noqa: E402
@@ -543,9 +544,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--leo-world', default=str(LEO_WORLD))
     parser.add_argument('--leo-params', default=str(LEO_PARAMS))
     args = parser.parse_args(argv)
-    world = load_world(args.world)
-    params = load_mission_params(args.params)
-    baseline = load_mission_params(args.baseline_params)
+    try:
+        world = load_world(args.world)
+        params = load_mission_params(args.params)
+        baseline = load_mission_params(args.baseline_params)
+    except ConfigError as exc:  # a user's file: one line, exit 2
+        print(f'paper_bench: error: {exc}', file=sys.stderr)
+        return 2
     order = mission_order(world, params)
     plan = paper_apf_plan(world, params, order)
     measure = paper_apf_measure(world, params, order, plan=plan)

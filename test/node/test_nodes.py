@@ -235,6 +235,69 @@ def test_nmpc_rejects_a_path_into_an_obstacle():
     h.close()
 
 
+def absurd_messages():
+    """A tour, obstacles and a path with a NaN or a finite but absurd (1e300 m) number."""
+    stamp = convert.time_msg(0.0)
+    for bad in (np.nan, 1.0e300):
+        tour, centers = TOUR.copy(), CENTERS.copy()
+        tour[1, 0] = centers[0, 1] = bad
+        yield (convert.pose_array_msg(tour, stamp, 'map'),
+               convert.obstacle_markers_msg(centers, RADII, ('X',), stamp, 'map', 2),
+               convert.path_msg(LEG * [1.0, bad], stamp, 'map'))
+    yield (None, convert.obstacle_markers_msg(CENTERS, np.array([1.0e300]), ('X',), stamp,
+                                              'map', 2), None)
+
+
+def finite_values(messages):
+    """No key-value of these DiagnosticArrays is a NaN or an Inf."""
+    return not any(kv.value.lower() in ('nan', 'inf', '-inf')
+                   for m in messages for s in m.status for kv in s.values)
+
+
+def test_planner_rejects_nan_and_absurd_world_messages_and_goes_on():
+    planner = planner_node()
+    h = Harness(planner)
+    for targets, obstacles, _ in absurd_messages():
+        for msg, pub in ((targets, h.targets), (obstacles, h.obstacles)):
+            if msg is not None:
+                pub.publish(msg)
+        h.send_odom(0.0, [0.0, 0.0, 0.0, 0.0])
+        h.spin_until(lambda: len(h.got['targets']) >= 1)
+        for _ in range(20):
+            h.ex.spin_once(timeout_sec=0.01)
+        assert planner.supervisor.tour is None and len(planner.supervisor.radii) == 0
+    assert h.got['path'] == [] and finite_values(h.got['status'])
+    h.give_world(planner)  # alive: the good world that follows is flown
+    h.send_odom(0.1, [0.0, 0.0, 0.0, 0.0])
+    assert h.spin_until(lambda: len(h.got['path']) == 1)
+    assert np.all(np.isfinite(convert.points_from_path(h.got['path'][0], 2)))
+    assert finite_values(h.got['status'])
+    h.close()
+
+
+def test_nmpc_rejects_nan_and_absurd_paths_and_obstacles_and_goes_on():
+    nmpc = nmpc_node()
+    h = Harness(nmpc)
+    rejected = 0
+    for _, obstacles, path in absurd_messages():
+        h.obstacles.publish(obstacles)
+        if path is not None:
+            h.path.publish(path)
+            rejected += 1
+            assert h.spin_until(lambda: nmpc.counters['rejected_paths'] == rejected)
+        h.send_odom(0.0, [0.0, -1.0, 0.0, 0.0])
+        for _ in range(20):
+            h.ex.spin_once(timeout_sec=0.01)
+        assert nmpc.path is None and len(nmpc.radii) == 0
+    h.give_leg(nmpc)  # alive: the good leg that follows is tracked
+    h.send_odom(0.1, [0.0, -1.0, 0.0, 0.0])
+    assert h.spin_until(lambda: any(convert.time_ns(c.header.stamp) == 100_000_000
+                                    for c in h.got['cmd']))
+    assert all(np.all(np.isfinite(convert.accel_from_msg(c, 2))) for c in h.got['cmd'])
+    assert finite_values(h.got['nmpc'])
+    h.close()
+
+
 @pytest.mark.parametrize('factory, name, value, field', [
     (nmpc_node, 'nmpc.a_maxx', 0.3, 'nmpc.a_maxx'),
     (nmpc_node, 'nmpc.horizon', 0, 'horizon'),

@@ -11,6 +11,7 @@ from rclpy.parameter import Parameter
 from chaser_sim.basilisk_plant import BasiliskPlant
 from chaser_sim.orbit import OrbitParams
 from chaser_sim.sim_node import SimNode
+from debris_core.config import ConfigError
 from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
 from debris_core import topics
 from debris_core.ros import contract, convert
@@ -91,6 +92,30 @@ def test_nan_command_is_rejected_and_never_reaches_the_state():
     ex.shutdown()
     sim.destroy_node()
     helper.destroy_node()
+
+
+def test_an_absurd_finite_command_is_saturated_and_the_state_stays_finite():
+    sim = make_sim(a_max=0.2, await_consumers=False, await_nodes=['commander'])
+    helper = rclpy.create_node('commander')
+    commander = Commander(helper, (1.0e300, -1.0e300))
+    ex = SingleThreadedExecutor()
+    ex.add_node(sim)
+    ex.add_node(helper)
+    assert spin_until(ex, lambda: sim.sim.steps >= 10)
+    states = [convert.state_from_odom(m, 2) for m in commander.odom]
+    assert all(np.all(np.isfinite(x)) for x in states)
+    assert np.all(np.abs(np.diff([x[2:] for x in states], axis=0)) <= 0.2 * 0.1 + 1e-12)
+    ex.shutdown()
+    sim.destroy_node()
+    helper.destroy_node()
+
+
+@pytest.mark.parametrize('name, value', [('initial_position', [1.0e300, 0.0]),
+                                         ('initial_velocity', [0.0, float('inf')])])
+def test_an_absurd_initial_state_is_one_config_error(name, value):
+    with pytest.raises(ConfigError) as err:
+        make_sim(**{name: value})
+    assert str(err.value).startswith(f'parameter {name}: ') and '\n' not in str(err.value)
 
 
 @pytest.mark.parametrize('frame_id, ahead_ns', [('odom', 0), ('map', 100_000_000)],

@@ -137,8 +137,9 @@ class ApfConfig:
     """m, plan_leg keeps at least this clearance from every sphere surface."""
     goal_scaled_repulsion: bool = True
     """plan_leg: scale the repulsion down near the goal (Ge & Cui) so the goal is the minimum."""
-    goal_scaling_exponent: float = 2.0
-    """n of the goal scaling; > 1 keeps the potential differentiable at the goal."""
+    goal_scaling_exponent: float = setting(2.0, range=(1.0, 16.0))
+    """n of the goal scaling; > 1 keeps the potential differentiable at the goal (<= 16: rho^n
+    of a world-sized rho stays far from overflow)."""
     goal_scaling_length: float | None = 1.0
     """m, L of the saturated scaling rho^n / (rho^n + L^n); None: Ge & Cui's plain rho^n."""
     escape: str = setting('graph', choices=ESCAPE_MODES)

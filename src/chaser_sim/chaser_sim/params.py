@@ -8,6 +8,7 @@ from chaser_sim.orbit import check_orbit, OrbitParams
 from debris_core.checks import is_finite_real, is_frame_id, is_positive_real
 from debris_core.config import ConfigError, setting
 from debris_core.dynamics import make_model, MODEL_FACTORIES, SUPPORTED_DIMS
+from debris_core.limits import MAX_COORDINATE_M, MAX_SPEED_MPS
 
 MODES = ('lockstep', 'realtime')
 BASILISK_MODEL = 'basilisk'  # target and chaser as Basilisk spacecraft (chaser_sim.plant)
@@ -33,9 +34,10 @@ class SimParams:
     mode: str = setting('lockstep', choices=MODES)
     """lockstep: step when the command answering the odometry arrived; realtime: wall timer."""
     initial_position: tuple[float, ...] = (0.0, 0.0)
-    """m, initial position in the world frame (the launcher sets the world's dock)."""
+    """m, initial position in the world frame (the launcher sets the world's dock); each
+    |p_i| <= 1e5 m."""
     initial_velocity: tuple[float, ...] = (0.0, 0.0)
-    """m/s, initial velocity in the world frame."""
+    """m/s, initial velocity in the world frame; each |v_i| <= 1e4 m/s."""
     lockstep_timeout_s: float = setting(2.0, range=(0.0, 3600.0), dynamic=True)
     """s wall, lockstep: step anyway with the held command if none answered within this."""
     command_timeout_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
@@ -60,10 +62,14 @@ class SimParams:
             value = getattr(self, name)
             if not is_positive_real(value):
                 raise ConfigError(f'{name}: must be a finite number > 0, got {value!r}')
-        for name in ('initial_position', 'initial_velocity'):
+        for name, bound, unit in (('initial_position', MAX_COORDINATE_M, 'm'),
+                                  ('initial_velocity', MAX_SPEED_MPS, 'm/s')):
             value = list(getattr(self, name))
             if len(value) != self.dim or not all(is_finite_real(v) for v in value):
                 raise ConfigError(f'{name}: must be {self.dim} finite numbers, got {value}')
+            if any(abs(v) > bound for v in value):
+                raise ConfigError(f'{name}: each |value| must be <= {bound:g} {unit} '
+                                  f'(debris_core.limits), got {value}')
         for name in ('frame_id', 'child_frame_id'):
             if not is_frame_id(getattr(self, name)):
                 raise ConfigError(f'{name}: must be a frame name (non-empty, no leading /, '

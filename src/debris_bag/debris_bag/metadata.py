@@ -19,10 +19,10 @@ from typing import Mapping
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-import yaml
 
 from debris_bag.definitions import normalize_type_name
 from debris_bag.qos_profiles import all_transient_local, parse_qos_profiles, QosProfileRecord
+from debris_core.yaml_input import load_yaml_file
 
 METADATA_FILE = 'metadata.yaml'
 METADATA_ROOT_KEY = 'rosbag2_bagfile_information'
@@ -33,12 +33,7 @@ CHANNEL_TYPE_HASH_KEY = 'topic_type_hash'  # MCAP channel metadata: RIHS01_... h
 def read_metadata(bag_dir: str | os.PathLike) -> dict:
     """Return the ``rosbag2_bagfile_information`` mapping of a bag's ``metadata.yaml``."""
     path = Path(bag_dir) / METADATA_FILE
-    try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except OSError:
-        raise ValueError(f'{path}: cannot read the bag metadata') from None
-    except yaml.YAMLError:
-        raise ValueError(f'{path}: not valid YAML') from None
+    data = load_yaml_file(path, 'bag metadata file')  # ConfigError (a ValueError): one line
     if not isinstance(data, Mapping) or not isinstance(data.get(METADATA_ROOT_KEY), Mapping):
         raise ValueError(f'{path}: no {METADATA_ROOT_KEY} mapping')
     return dict(data[METADATA_ROOT_KEY])

@@ -13,13 +13,12 @@ from dataclasses import dataclass
 import os
 from pathlib import Path
 
-import yaml
-
 from debris_analysis.recording import TopicNames
 from debris_core.config import ConfigError
 from debris_core import topics
 from debris_core.ros.remap import parse_remap_rule
 from debris_core.world import load_world
+from debris_core.yaml_input import load_yaml_file
 from rclpy.validate_namespace import validate_namespace
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -73,14 +72,9 @@ class UserError(ConfigError):
 def load_params(path: Path) -> dict:
     """Read a ``node_name: ros__parameters:`` YAML file and check its structure."""
     try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
-    except OSError as exc:
-        raise UserError(f'{path}: cannot read parameter file: {exc.strerror}') from None
-    except UnicodeDecodeError as exc:
-        raise UserError(f'{path}: not UTF-8 text (byte {exc.start}): a parameter file is '
-                        f'YAML') from None
-    except yaml.YAMLError:
-        raise UserError(f'{path}: not valid YAML') from None
+        data = load_yaml_file(path, 'parameter file') or {}
+    except ConfigError as exc:
+        raise UserError(str(exc)) from None
     if not isinstance(data, dict):
         raise UserError(f'{path}: must map node names to {{ros__parameters: ...}}')
     for section, body in data.items():

@@ -35,8 +35,9 @@ class OdometryInput:
 
     def check(self, x: np.ndarray, dim: int) -> np.ndarray:
         """Return state ``x = [p, v]`` or raise ``ValueError`` naming the limit it breaks."""
-        p_norm = float(np.linalg.norm(x[:dim]))
-        v_norm = float(np.linalg.norm(x[dim:2 * dim]))
+        with np.errstate(over='ignore'):  # a norm beyond float range is inf: rejected below
+            p_norm = float(np.linalg.norm(x[:dim]))
+            v_norm = float(np.linalg.norm(x[dim:2 * dim]))
         if p_norm > self.max_position_m:
             raise ValueError(f'odometry |position| {p_norm:.3g} m exceeds max_position_m '
                              f'{self.max_position_m:g}')

@@ -10,7 +10,10 @@ A world file is YAML::
       - {name: O1, position: [3.0, 5.0], radius: 0.6}
 
 Every rule is checked in :func:`parse_world`; a violation raises :class:`WorldError` whose
-message names the file, the field and the rule on one line.
+message names the file, the field and the rule on one line. Coordinates and radii have a
+physical range (:mod:`debris_core.limits`: ``|x_i| <= 1e5 m``, radius 1 mm to 1e5 m), so no
+node meets a finite but absurd number. Any byte stream as a file gives one line
+(:func:`debris_core.yaml_input.load_yaml_file`: size, UTF-8, YAML, aliases, nesting).
 """
 from __future__ import annotations
 
@@ -20,13 +23,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from debris_core.checks import is_frame_id
 from debris_core.config import ConfigError
 from debris_core.dynamics import SUPPORTED_DIMS
+from debris_core.limits import MAX_COORDINATE_M, MAX_RADIUS_M, MIN_RADIUS_M, MIN_SEPARATION_M
+from debris_core.yaml_input import load_yaml_file
 
-MIN_SEPARATION_M = 1e-3  # m, two targets (or a target and the dock) closer than this overlap
 TOP_LEVEL_KEYS = {'frame_id', 'dock', 'targets', 'obstacles'}
 REQUIRED_KEYS = {'dock', 'targets'}
 TARGET_KEYS = {'name', 'position'}
@@ -66,15 +69,9 @@ def load_world(path: str | Path) -> World:
     """Read and validate a world file; raise :class:`WorldError` on any problem."""
     path = Path(path)
     try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise WorldError(f'{path}: cannot read world file: {exc.strerror}') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f' (line {mark.line + 1})' if mark is not None else ''
-        raise WorldError(f'{path}: not valid YAML{where}') from None
+        data = load_yaml_file(path, 'world file')
+    except ConfigError as exc:
+        raise WorldError(str(exc)) from None
     return parse_world(data, str(path))
 
 
@@ -123,8 +120,10 @@ def parse_world(data: Any, source: str = '<world>') -> World:
         obs_names.append(_name(item.get('name', f'O{i + 1}'), f'{field}.name', fail))
         centers.append(_point(item['position'], f'{field}.position', fail, dim))
         radius = _number(item['radius'], f'{field}.radius', fail)
-        if radius <= 0.0:
-            raise fail(f'{field}.radius', f'must be > 0 m, got {radius:g}')
+        if not MIN_RADIUS_M <= radius <= MAX_RADIUS_M:
+            raise fail(f'{field}.radius', f'must be > 0 m, in [{MIN_RADIUS_M:g}, '
+                                          f'{MAX_RADIUS_M:g}] m (debris_core.limits), got '
+                                          f'{radius:g}')
         radii.append(radius)
     centers_arr = np.array(centers, dtype=float).reshape(-1, dim)
     radii_arr = np.array(radii, dtype=float)
@@ -189,4 +188,9 @@ def _point(value: Any, field: str, fail, dim: int | None = None) -> np.ndarray:
         raise fail(field, 'must be a list of 2 or 3 numbers (m)')
     if dim is not None and len(value) != dim:
         raise fail(field, f'has {len(value)} coordinates but the dock has {dim}')
-    return np.array([_number(v, f'{field}[{k}]', fail) for k, v in enumerate(value)])
+    point = np.array([_number(v, f'{field}[{k}]', fail) for k, v in enumerate(value)])
+    for k, v in enumerate(point):
+        if abs(v) > MAX_COORDINATE_M:
+            raise fail(f'{field}[{k}]', f'|{v:g}| m is beyond the {MAX_COORDINATE_M:g} m a '
+                                        f'world may span (debris_core.limits)')
+    return point

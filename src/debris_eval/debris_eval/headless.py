@@ -36,7 +36,6 @@ import time
 from typing import Mapping, Protocol
 
 import numpy as np
-import yaml
 
 from apf_planner.leg_planner import ApfLegPlanner
 from apf_planner.params import PlannerParams
@@ -53,6 +52,7 @@ from debris_core.supervisor import LegPlan, LegPlanner, MissionSupervisor
 from debris_core.topics import STATE_COMPLETE, STATE_FAILED, STATE_TIMEOUT
 from debris_core.units import NS_PER_S
 from debris_core.world import World
+from debris_core.yaml_input import load_yaml_file
 from debris_queue.ordering import mission_sequence
 from debris_queue.params import QueueParams
 from nmpc_controller.controller import ControlStep, LegController
@@ -106,12 +106,7 @@ def load_mission_params(path: str | Path | None = None) -> MissionParams:
     naming the file, node and parameter), values are checked by the node dataclasses.
     """
     path = Path(path) if path is not None else config_file(MISSION_PARAMS)
-    try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
-    except OSError as exc:
-        raise ConfigError(f'{path}: cannot read parameter file: {exc.strerror}') from None
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise ConfigError(f'{path}: not a valid YAML parameter file') from None
+    data = load_yaml_file(path, 'parameter file') or {}
     if not isinstance(data, Mapping):
         raise ConfigError(f'{path}: must map node names to {{ros__parameters: ...}}')
     sections = {}

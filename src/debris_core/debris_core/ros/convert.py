@@ -1,7 +1,10 @@
 """Conversions between the topic contract's messages and numpy arrays (SI units, map frame).
 
 2D missions use the x-y plane with z = 0. Every ``*_from_msg`` function raises ``ValueError``
-on non-finite or inconsistent content, so a node can reject a bad message in one place.
+on non-finite or inconsistent content, so a node can reject a bad message in one place; the
+positions of targets, obstacles and paths must also lie within the world's physical range
+(:mod:`debris_core.limits`: ``|x_i| <= 1e5 m``, radii up to 1e5 m), so a finite but absurd
+message (a target at 1e300 m) is rejected here rather than overflowing a planner.
 """
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ import numpy as np
 from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_core.geometry import xyz
+from debris_core.limits import MAX_COORDINATE_M, MAX_RADIUS_M
 from debris_core.topics import OBSTACLE_NAMESPACE
 from debris_core.units import NS_PER_S
 
@@ -37,6 +41,15 @@ def time_ns(stamp: Time) -> int:
 def _finite(values: np.ndarray, what: str) -> np.ndarray:
     if not np.all(np.isfinite(values)):
         raise ValueError(f'{what} contains NaN or Inf')
+    return values
+
+
+def _positions(values: np.ndarray, what: str) -> np.ndarray:
+    """Finite positions within ``MAX_COORDINATE_M`` per axis (m), else ``ValueError``."""
+    values = _finite(values, what)
+    if values.size and np.max(np.abs(values)) > MAX_COORDINATE_M:
+        raise ValueError(f'{what}: a coordinate of {np.max(np.abs(values)):.3g} m is beyond '
+                         f'the {MAX_COORDINATE_M:g} m a world may span (debris_core.limits)')
     return values
 
 
@@ -113,7 +126,7 @@ def points_from_pose_array(msg: PoseArray, dim: int) -> np.ndarray:
     """Return the positions of a PoseArray, shape ``(n, dim)``."""
     pts = np.array([[p.position.x, p.position.y, p.position.z][:dim] for p in msg.poses],
                    dtype=float).reshape(-1, dim)
-    return _finite(pts, 'pose array')
+    return _positions(pts, 'pose array')
 
 
 def obstacle_markers_msg(centers: np.ndarray, radii: np.ndarray, names: tuple[str, ...],
@@ -146,10 +159,11 @@ def obstacles_from_markers(msg: MarkerArray, dim: int) -> tuple[np.ndarray, np.n
         p = m.pose.position
         centers.append([p.x, p.y, p.z][:dim])
         radii.append(0.5 * m.scale.x)
-    c = _finite(np.array(centers, dtype=float).reshape(-1, dim), 'obstacle markers')
+    c = _positions(np.array(centers, dtype=float).reshape(-1, dim), 'obstacle markers')
     r = _finite(np.array(radii, dtype=float), 'obstacle markers')
-    if np.any(r <= 0.0):
-        raise ValueError('obstacle markers: every SPHERE needs scale.x (diameter) > 0')
+    if np.any(r <= 0.0) or np.any(r > MAX_RADIUS_M):
+        raise ValueError(f'obstacle markers: every SPHERE needs a scale.x (diameter) > 0 and '
+                         f'<= {2.0 * MAX_RADIUS_M:g} m')
     return c, r
 
 
@@ -171,7 +185,7 @@ def points_from_path(msg: Path, dim: int) -> np.ndarray:
     """Return the positions of a Path, shape ``(n, dim)``."""
     pts = np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z][:dim]
                     for q in msg.poses], dtype=float).reshape(-1, dim)
-    return _finite(pts, 'path')
+    return _positions(pts, 'path')
 
 
 def diagnostic_msg(name: str, level: bytes, message: str, values: Mapping[str, object],

@@ -2,8 +2,11 @@
 
 A node constructor raises :class:`~debris_core.config.ConfigError` (or rclpy's parameter
 exceptions) for a user mistake: a bad parameter or world file. That is reported as one line on
-stderr and exit status 2, never as a traceback; any other exception is a bug and keeps its
-traceback. The process exits 0 after a normal shutdown (SIGINT, SIGTERM).
+stderr and exit status 2, never as a traceback. So is a ``--params-file`` that is not a
+YAML text (read first with :func:`debris_core.yaml_input.load_yaml_file`, the project's one
+reader: binary, not UTF-8, huge, nested, aliases) and any other ROS argument rcl refuses (its
+message without source locations; rcl logs its own line before it). Any other exception is a
+bug and keeps its traceback. The process exits 0 after a normal shutdown (SIGINT, SIGTERM).
 
 Signals: rclpy's own handlers shut the context down from inside the signal handler, which can
 abort a message take half-way (``RuntimeError`` from the middleware) and leaves no chance to
@@ -27,6 +30,7 @@ from __future__ import annotations
 
 import _thread
 import os
+import re
 import signal
 import sys
 import threading
@@ -36,10 +40,12 @@ import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from debris_core.config import ConfigError
+from debris_core.yaml_input import load_yaml_file
 
 EXIT_CONFIG_ERROR = 2
 EXIT_REFUSED = 3  # NodeExit's default: the node refused to go on (a supervisor must not retry)
@@ -125,6 +131,24 @@ def _raise_interrupt() -> None:
     raise KeyboardInterrupt
 
 
+def _rcl_message(exc: Exception) -> str:
+    """rcl's error as one line, without its source locations (``, at /path/file.c:123``)."""
+    return ' '.join(re.sub(r',? at \S+:\d+', '', str(exc)).split())
+
+
+def _params_files(argv: list[str]) -> list[str]:
+    """The ``--params-file`` paths among the ROS arguments of ``argv``."""
+    files, in_ros_args = [], False
+    for arg, following in zip(argv, argv[1:] + ['']):
+        if arg == '--ros-args':
+            in_ros_args = True
+        elif arg == '--':
+            in_ros_args = False
+        elif in_ros_args and arg == '--params-file' and following:
+            files.append(following)
+    return files
+
+
 def _pass() -> None:
     """The nudge's callback: nothing (waking the executor is the point)."""
 
@@ -136,9 +160,19 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
     Returns the exit status: 0 after a signal, 2 for a user error at construction, a
     :class:`NodeExit`'s code when a callback ended the node.
     """
+    try:
+        for path in _params_files(sys.argv if args is None else args):
+            load_yaml_file(path, 'parameter file')  # one line for any byte stream
+    except ConfigError as exc:
+        print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
+        return EXIT_CONFIG_ERROR
     stop = SignalStop()
     stop.install()  # before rclpy.init, so the middleware's threads inherit the signal mask
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:  # the ROS arguments: e.g. a --params-file rcl cannot parse
+        print(f'{name}: error: {_rcl_message(exc)}', file=sys.stderr, flush=True)
+        return EXIT_CONFIG_ERROR
     node = None
     code = 0
     try:
