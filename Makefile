@@ -14,7 +14,7 @@ PARAMS ?= config/mission.yaml
 MISSION_ARGS ?=
 VIEW ?=
 
-.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit clean
+.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit stress clean
 
 venv: $(STAMP)
 $(STAMP): requirements.txt
@@ -78,6 +78,12 @@ SEED ?= 1
 EXECUTOR ?= process
 bench-campaign: build
 	$(ENV) python bench/campaign_bench.py --worlds $(WORLDS) --seed $(SEED) --executor $(EXECUTOR)
+
+# The process-level tests ROUNDS times beside BUSY busy CPU loops: pass counts per test.
+ROUNDS ?= 5
+BUSY ?= 2
+stress: build
+	$(ENV) python bench/stress.py --rounds $(ROUNDS) --busy $(BUSY)
 
 clean:
 	rm -rf build install log

@@ -14,6 +14,7 @@ from typing import Mapping, Sequence
 
 import yaml
 from debris_core.units import NS_PER_S
+from debris_core.yaml_input import parse_yaml_text
 
 INFINITE_DURATION_NS = 2 ** 63 - 1       # RMW_DURATION_INFINITE, {9223372036 s, 854775807 ns}
 
@@ -155,10 +156,8 @@ def parse_qos_profiles(text: str) -> list[QosProfileRecord]:
     The inverse of :func:`qos_profiles_yaml`; also reads the integer policies of metadata
     versions <= 8. ValueError with a one-line message on anything else.
     """
-    try:
-        data = yaml.safe_load(text) if text and text.strip() else []
-    except yaml.YAMLError:
-        raise ValueError('offered_qos_profiles is not valid YAML') from None
+    data = (parse_yaml_text(text, 'offered_qos_profiles', 'QoS profile list')
+            if text and text.strip() else [])  # ConfigError (a ValueError): one line
     if data is None:
         data = []
     if not isinstance(data, list):

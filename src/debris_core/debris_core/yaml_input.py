@@ -1,8 +1,11 @@
 """Reading a user's YAML file (a world, a parameter file) so that any byte stream gives one line.
 
-:func:`load_yaml_file` is the one reader of the world loader, the launcher's parameter files
-and the headless loop's. Whatever the file holds, it returns the parsed data or raises
-:class:`~debris_core.config.ConfigError` with one line naming the file and what is wrong:
+:func:`load_yaml_file` is the one reader of every YAML file the project reads: worlds, the
+launcher's and the headless loop's parameter files (so the bench inputs), each node's
+``--params-file`` (checked by the runner before rcl parses it) and a bag's ``metadata.yaml``
+(:func:`parse_yaml_text` for the QoS profiles embedded in a bag). Whatever the file holds,
+it returns the parsed data or raises :class:`~debris_core.config.ConfigError` with one line
+naming the file and what is wrong:
 
 * unreadable (missing, a folder, no permission): the OS reason;
 * larger than :data:`MAX_FILE_BYTES` (a world or parameter file is a few kB): refused before
@@ -75,6 +78,12 @@ def load_yaml_file(path: str | Path, what: str) -> Any:
     except UnicodeDecodeError as exc:
         raise ConfigError(f'{path}: not UTF-8 text (byte {exc.start}): a {what} is YAML') \
             from None
+    return parse_yaml_text(text, str(path), what)
+
+
+def parse_yaml_text(text: str, source: str, what: str) -> Any:
+    """Parse YAML ``text`` by the rules of :func:`load_yaml_file` (``source`` names it in the
+    one-line ConfigError): for YAML embedded in another file (a bag's QoS profiles)."""
     try:
         loader = _StrictLoader(text)
         try:
@@ -86,9 +95,9 @@ def load_yaml_file(path: str | Path, what: str) -> Any:
         where = f' (line {mark.line + 1})' if mark is not None else ''
         problem = getattr(exc, 'problem', None)
         reason = f': {_one_line(problem)}' if problem else ''
-        raise ConfigError(f'{path}: not valid YAML{where}{reason}') from None
+        raise ConfigError(f'{source}: not valid YAML{where}{reason}') from None
     except (ValueError, OverflowError, RecursionError) as exc:  # a scalar Python cannot hold
-        raise ConfigError(f'{path}: not a valid {what}: {_one_line(str(exc))}') from None
+        raise ConfigError(f'{source}: not a valid {what}: {_one_line(str(exc))}') from None
 
 
 def _one_line(text: str) -> str:
