@@ -62,7 +62,8 @@ from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_core.ros.runner import run_node
 from debris_bag.definitions import message_class, normalize_type_name
-from debris_bag.qos import (adapted_qos_key, describe_qos_key, LATCHED_QOS_KEY,
+from debris_bag.qos import (adapted_qos_key, ANY_PUBLISHER_QOS_KEY, DEFAULT_QOS_KEY,
+                            describe_qos_key, LATCHED_QOS_KEY,
                             message_times, publisher_profiles, qos_record, RECORD_QOS)
 from debris_bag.qos_profiles import QosProfileRecord
 from debris_bag.repair import resume_bag, unfinished_bag
@@ -103,8 +104,9 @@ class _Subscribed:
     def __init__(self, type_name: str, latched: bool = False) -> None:
         self.type_name = type_name
         self.latched = latched  # subscribed transient_local before any publisher is known
-        self.subscription = None
-        self.qos_key: tuple[bool, bool] | None = None
+        self.subscriptions: list = []    # the current subscriptions (two while unknown)
+        self.qos_keys: list[tuple[bool, bool]] = []
+        self.retiring: list = []         # replaced ones, destroyed once the new one matched
         self.offered: list[QosProfileRecord] = []
         self.recent: deque = deque(maxlen=DEDUPE_WINDOW)  # keys of the latest messages
         self.recent_set: set = set()
@@ -278,19 +280,39 @@ class RecorderNode(Node):
         return profiles
 
     def _adapt(self, topic: str) -> None:
+        """Subscribe ``topic`` with the QoS its publishers need (module docstring).
+
+        With no publisher known, a latched topic of the contract is subscribed reliable and
+        transient_local; any other is subscribed twice, reliable and best effort (every
+        publisher matches one of the two; duplicates are dropped), so neither a reliable
+        publisher's samples nor a best-effort one's (a flight computer's odometry) are lost
+        before the next discovery round. A replaced subscription is destroyed only once its
+        successor is matched to every publisher: no gap while the new one is matched.
+        """
         state = self._topics[topic]
         profiles = self._publisher_profiles(topic, state)
-        key = adapted_qos_key(profiles) if profiles or not state.latched else LATCHED_QOS_KEY
-        if state.subscription is not None and (not profiles or key == state.qos_key):
+        if profiles:
+            keys = [adapted_qos_key(profiles)]
+        else:
+            keys = [LATCHED_QOS_KEY] if state.latched else [DEFAULT_QOS_KEY, ANY_PUBLISHER_QOS_KEY]
+        if state.subscriptions and (not profiles or keys == state.qos_keys):
+            self._retire(state, len(profiles))
             return
-        old = state.subscription  # kept until the new one exists: no gap, duplicates dropped
-        state.subscription = self.create_subscription(
+        state.retiring += state.subscriptions
+        state.subscriptions = [self.create_subscription(
             message_class(state.type_name), topic, functools.partial(self._on_message, topic),
-            RECORD_QOS[key], raw=True)
-        state.qos_key = key
-        if old is not None:
-            self.destroy_subscription(old)
-        self.get_logger().info(f'subscribed {topic} [{state.type_name}] {describe_qos_key(key)}')
+            RECORD_QOS[key], raw=True) for key in keys]
+        state.qos_keys = keys
+        self.get_logger().info(f'subscribed {topic} [{state.type_name}] '
+                               f'{" + ".join(describe_qos_key(k) for k in keys)}')
+
+    def _retire(self, state: _Subscribed, publishers: int) -> None:
+        """Destroy the replaced subscriptions once the current one hears every publisher."""
+        if state.retiring and all(sub.get_publisher_count() >= publishers
+                                  for sub in state.subscriptions):
+            for sub in state.retiring:
+                self.destroy_subscription(sub)
+            state.retiring = []
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
