@@ -15,7 +15,10 @@ node (its pid file) once the first target is visited. What must hold, per node:
 
 The bag is readable after each. The last test freezes the recorder (SIGSTOP) from the last leg
 until well after COMPLETE: the launcher must wait for it before stopping it, so the bag still
-ends with COMPLETE.
+ends with COMPLETE. What a killed or frozen recorder could not hear is lost (volatile
+streams; the publishers keep a short history): the bag's metrics count it from the
+publishers' sequence numbers, and the launcher then claims no success from the bag and says
+so in one line.
 """
 from __future__ import annotations
 
@@ -158,6 +161,30 @@ def assert_completed(code: int, run_dir: Path, output: str) -> dict:
     return metrics
 
 
+LOSSES = ("missing from the publishers' sequence", 'are not recorded')
+
+
+def assert_completed_with_losses(code: int, run_dir: Path, output: str) -> dict:
+    """The mission completed live and the bag ends with COMPLETE; what the recorder could not
+    hear (killed, or frozen past the publishers' history) is reported as losses counted from
+    the publishers' sequence numbers, and then no success is claimed from the bag (exit 1, one
+    warning line): the live outcome and the bag never disagree silently."""
+    assert 'Traceback' not in output, output
+    metrics = json.loads((run_dir / 'metrics.json').read_text())
+    assert metrics['final_state'] == 'COMPLETE' and metrics['live_outcome'] == 'COMPLETE'
+    assert metrics['targets_visited'] == metrics['targets_total'] == 2
+    assert metrics['collisions'] == 0 and metrics['returned_to_dock'] is True
+    problems = metrics['recording_problems']
+    assert all(any(kind in p for kind in LOSSES) for p in problems), problems
+    warnings = [line for line in output.splitlines() if line.startswith('mission: warning')]
+    if problems:
+        assert code == 1 and metrics['success'] is False, output
+        assert len(warnings) == 1 and 'the bag is incomplete' in warnings[0], output
+    else:
+        assert code == 0 and metrics['success'] is True and not warnings, output
+    return metrics
+
+
 def test_killed_planner_resumes_at_its_leg_and_the_mission_completes(tmp_path, ros_domain):
     killed = {}
     code, run_dir, output = fly(tmp_path, ros_domain,
@@ -219,7 +246,7 @@ def test_killed_recorder_continues_its_bag_and_the_mission_completes(tmp_path, r
                                 kill_when_first_target_visited('recorder', killed),
                                 '--respawn', 'recorder',
                                 recorder={'chunk_size_bytes': RECORDER_CHUNK_BYTES})
-    assert_completed(code, run_dir, output)
+    assert_completed_with_losses(code, run_dir, output)
     assert 'recorder exited with status -9: restarting it' in output
     bag, aside = run_dir / 'bag', run_dir / 'bag.damaged'
     assert 'resumed the unfinished bag' in (run_dir / 'logs' / 'recorder.log').read_text()
@@ -263,7 +290,8 @@ def test_final_status_is_in_the_bag_though_the_recorder_falls_behind(tmp_path, r
                 os.kill(frozen['pid'], signal.SIGCONT)
 
     code, run_dir, output = fly(tmp_path, ros_domain, freeze_recorder)
-    assert_completed(code, run_dir, output)
+    assert_completed_with_losses(code, run_dir, output)
+    assert (run_dir / 'bag' / 'metadata.yaml').is_file()  # finished by the recorder itself
     statuses = [convert.diagnostic_values(m, 'mission')
                 for _, m in bag_messages(run_dir / 'bag', topics.MISSION_STATUS_TOPIC)]
     assert statuses[-1]['state'] == 'COMPLETE'

@@ -114,6 +114,7 @@ class StatusMonitor(Node):
         self.message = ''
         self.status_publish_ns: int | None = None  # publish time of the status in ``values``
         self.recorded: dict[str, int] = {}  # topic -> newest publish time the bag holds, ns
+        self.received = 0  # mission statuses taken
         self.create_subscription(DiagnosticArray, status_topic, self._on_status,
                                  contract.LATCHED_QOS)
         self.create_subscription(DiagnosticArray, recorder_topic,
@@ -123,7 +124,17 @@ class StatusMonitor(Node):
         """Return the number of /clock publishers in the graph."""
         return len(self.get_publishers_info_by_topic(self.clock_topic))
 
+    def drain(self, quiet_s: float = 0.1, limit_s: float = 2.0) -> None:
+        """Take the messages already under way (e.g. the last statuses a node that just died
+        sent): spin until ``quiet_s`` passes without one, at most ``limit_s`` (wall)."""
+        deadline = time.monotonic() + limit_s
+        seen = -1
+        while self.received != seen and time.monotonic() < deadline:
+            seen = self.received
+            rclpy.spin_once(self, timeout_sec=quiet_s)
+
     def _on_status(self, msg: DiagnosticArray, info: dict) -> None:
+        self.received += 1
         values = diagnostic_values(msg, topics.MISSION_STATUS_NAME)
         if values is not None:
             self.values = values
@@ -278,6 +289,7 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
                     and graph.respawns.get(name, 0) < MAX_RESPAWNS):
                 print(f'  {name} exited with status {code}: restarting it '
                       f'({graph.respawns.get(name, 0) + 1}/{MAX_RESPAWNS})', flush=True)
+                monitor.drain()  # the restart resumes from the last status it sent
                 graph.restart(name, resume_args(name, monitor.values))
                 continue
             return f'{name} exited with status {code}: {detail}'
@@ -364,11 +376,16 @@ def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None
     print(f'wrote {written} in {run_dir}; bag {bag_dir}')
     if outcome is not None:
         live_complete = outcome == STATE_COMPLETE
+        problems = metrics.get('recording_problems') or []
         if live_complete != (metrics.get('final_state') == STATE_COMPLETE):
             print(f'mission: warning: the live outcome was {outcome} but the bag\'s final '
                   f'state is {metrics.get("final_state")} (success from the bag: '
                   f'{"yes" if metrics.get("success") else "no"})', file=sys.stderr,
                   flush=True)
+        elif live_complete and problems:
+            print(f'mission: warning: the live outcome was {outcome} but the bag is '
+                  f'incomplete, so no success is claimed from it ({len(problems)} problems, '
+                  f'first: {problems[0]})', file=sys.stderr, flush=True)
         metrics['live_outcome'] = outcome
         (run_dir / METRICS_FILE).write_text(json.dumps(metrics, indent=2) + '\n')
     return EXIT_OK if metrics.get('success') else EXIT_FAILED
