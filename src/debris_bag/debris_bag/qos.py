@@ -53,7 +53,6 @@ RECORD_QOS = {  # (reliable, transient_local) -> subscription profile
 }
 DEFAULT_QOS_KEY = (True, False)  # no publisher known yet: reliable, volatile
 LATCHED_QOS_KEY = (True, True)   # ... of a topic known to be latched: reliable, transient_local
-ANY_PUBLISHER_QOS_KEY = (False, False)  # best effort, volatile: every publisher matches it
 
 
 def qos_record(profile: QoSProfile) -> QosProfileRecord:

@@ -53,6 +53,7 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -62,8 +63,7 @@ from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_core.ros.runner import run_node
 from debris_bag.definitions import message_class, normalize_type_name
-from debris_bag.qos import (adapted_qos_key, ANY_PUBLISHER_QOS_KEY, DEFAULT_QOS_KEY,
-                            describe_qos_key, LATCHED_QOS_KEY,
+from debris_bag.qos import (adapted_qos_key, describe_qos_key, LATCHED_QOS_KEY,
                             message_times, publisher_profiles, qos_record, RECORD_QOS)
 from debris_bag.qos_profiles import QosProfileRecord
 from debris_bag.repair import resume_bag, unfinished_bag
@@ -104,7 +104,7 @@ class _Subscribed:
     def __init__(self, type_name: str, latched: bool = False) -> None:
         self.type_name = type_name
         self.latched = latched  # subscribed transient_local before any publisher is known
-        self.subscriptions: list = []    # the current subscriptions (two while unknown)
+        self.subscriptions: list = []    # the current subscription
         self.qos_keys: list[tuple[bool, bool]] = []
         self.retiring: list = []         # replaced ones, destroyed once the new one matched
         self.offered: list[QosProfileRecord] = []
@@ -283,28 +283,26 @@ class RecorderNode(Node):
         """Subscribe ``topic`` with the QoS its publishers need (module docstring).
 
         With no publisher known, a latched topic of the contract is subscribed reliable and
-        transient_local; any other is subscribed twice, reliable and best effort (every
-        publisher matches one of the two; duplicates are dropped), so neither a reliable
-        publisher's samples nor a best-effort one's (a flight computer's odometry) are lost
-        before the next discovery round. A replaced subscription is destroyed only once its
-        successor is matched to every publisher: no gap while the new one is matched.
+        transient_local, any other reliable and volatile. A publisher whose QoS the current
+        subscription cannot match (a best-effort flight computer's odometry) triggers the
+        adaptation at once (the incompatible-QoS event), not at the next discovery round. A
+        replaced subscription is destroyed only once its successor is matched to every
+        publisher: no gap while the new one is matched (duplicates are dropped).
         """
         state = self._topics[topic]
         profiles = self._publisher_profiles(topic, state)
-        if profiles:
-            keys = [adapted_qos_key(profiles)]
-        else:
-            keys = [LATCHED_QOS_KEY] if state.latched else [DEFAULT_QOS_KEY, ANY_PUBLISHER_QOS_KEY]
-        if state.subscriptions and (not profiles or keys == state.qos_keys):
+        key = adapted_qos_key(profiles) if profiles or not state.latched else LATCHED_QOS_KEY
+        if state.subscriptions and (not profiles or [key] == state.qos_keys):
             self._retire(state, len(profiles))
             return
         state.retiring += state.subscriptions
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=lambda _event, t=topic: self._adapt(t))
         state.subscriptions = [self.create_subscription(
             message_class(state.type_name), topic, functools.partial(self._on_message, topic),
-            RECORD_QOS[key], raw=True) for key in keys]
-        state.qos_keys = keys
-        self.get_logger().info(f'subscribed {topic} [{state.type_name}] '
-                               f'{" + ".join(describe_qos_key(k) for k in keys)}')
+            RECORD_QOS[key], raw=True, event_callbacks=events)]
+        state.qos_keys = [key]
+        self.get_logger().info(f'subscribed {topic} [{state.type_name}] {describe_qos_key(key)}')
 
     def _retire(self, state: _Subscribed, publishers: int) -> None:
         """Destroy the replaced subscriptions once the current one hears every publisher."""
