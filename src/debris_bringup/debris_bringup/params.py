@@ -278,7 +278,8 @@ def describe_graph(world_file: Path, user: dict, params_file: Path, bag_dir: Pat
             recorder.setdefault('topics', [
                 f'{run_name.get(name, topics.in_namespace(name, namespace))}:{kind}'
                 for name, kind in topics.TOPIC_TYPES.items()])
-        recorder.setdefault('latched_topics', [run_name[name] for name in topics.LATCHED_TOPICS])
+        recorder.setdefault('latched_topics', [run_name.get(name, topics.in_namespace(
+            name, namespace)) for name in topics.LATCHED_TOPICS])
     common = ('--params-file', str(params_file))
     specs = []
     if record:
