@@ -351,7 +351,7 @@ def test_default_mission_flies_against_the_standin_without_simulator(tmp_path):
     assert 'chaser_sim' not in params
     assert params['nmpc_controller']['ros__parameters']['use_sim_time'] is True
     commands = (run_dir / 'commands.txt').read_text()
-    assert f'-r {topics.ODOM_TOPIC}:={FC_ODOM}' in commands
+    assert f'-r {topics.relative(topics.ODOM_TOPIC)}:={FC_ODOM}' in commands  # (FROM relative)
     # The odometry in the bag came from a best-effort publisher.
     offered = info[FC_ODOM]['topic_metadata']['offered_qos_profiles']
     assert [q['reliability'] for q in offered] == ['best_effort']
