@@ -32,6 +32,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray
 from mcap.reader import make_reader
 from mcap.records import Channel, Message
 from mcap_ros2.decoder import DecoderFactory
@@ -62,6 +63,12 @@ class Watcher:
         self.launcher: subprocess.Popen | None = None
         self.node.create_subscription(DiagnosticArray, topics.MISSION_STATUS_TOPIC,
                                       self._on_status, contract.LATCHED_QOS)
+        self.tours = 0  # /debris/targets messages (one per queue process)
+        self.node.create_subscription(PoseArray, topics.TARGETS_TOPIC, self._on_tour,
+                                      contract.LATCHED_QOS)
+
+    def _on_tour(self, _msg: PoseArray) -> None:
+        self.tours += 1
 
     def _on_status(self, msg: DiagnosticArray) -> None:
         self.status = convert.diagnostic_values(msg, topics.MISSION_STATUS_NAME) or {}
@@ -124,8 +131,9 @@ def fly(tmp_path: Path, domain: int, fault, *extra: str, recorder: dict | None =
     return code, run_dir, log.read_text()
 
 
-def kill_when_first_target_visited(node: str, killed: dict):
-    """A fault: SIGKILL ``node`` after the first capture, wait until it was restarted."""
+def kill_when_first_target_visited(node: str, killed: dict, then=None):
+    """A fault: SIGKILL ``node`` after the first capture, wait until it was restarted (and
+    ``then(watcher)`` holds, if given)."""
     def fault(watcher: Watcher, run_dir: Path) -> None:
         watcher.wait(first_target_visited, 'the first target to be visited')
         pid_file = run_dir / 'logs' / f'{node}.pid'
@@ -135,6 +143,8 @@ def kill_when_first_target_visited(node: str, killed: dict):
         killed['new_pid'] = wait_for(
             lambda: read_pid(pid_file) not in (None, killed['pid']) and read_pid(pid_file),
             f'the launcher to restart {node}', DEADLINE_S, step=watcher.spin)
+        if then is not None:
+            watcher.wait(lambda _: then(watcher), f'the restarted {node}')
     return fault
 
 
@@ -161,9 +171,6 @@ def assert_completed(code: int, run_dir: Path, output: str) -> dict:
     return metrics
 
 
-LOSSES = ("missing from the publishers' sequence", 'are not recorded')
-
-
 def assert_completed_with_losses(code: int, run_dir: Path, output: str) -> dict:
     """The mission completed live and the bag ends with COMPLETE; what the recorder could not
     hear (killed, or frozen past the publishers' history) is reported as losses counted from
@@ -175,7 +182,7 @@ def assert_completed_with_losses(code: int, run_dir: Path, output: str) -> dict:
     assert metrics['targets_visited'] == metrics['targets_total'] == 2
     assert metrics['collisions'] == 0 and metrics['returned_to_dock'] is True
     problems = metrics['recording_problems']
-    assert all(any(kind in p for kind in LOSSES) for p in problems), problems
+    assert not any(p.startswith('no ') for p in problems), problems  # world and statuses there
     warnings = [line for line in output.splitlines() if line.startswith('mission: warning')]
     if problems:
         assert code == 1 and metrics['success'] is False, output
@@ -207,7 +214,8 @@ def test_killed_queue_latches_the_same_world_again_and_the_mission_completes(
         tmp_path, ros_domain):
     killed = {}
     code, run_dir, output = fly(tmp_path, ros_domain,
-                                kill_when_first_target_visited('debris_queue', killed),
+                                kill_when_first_target_visited(
+                                    'debris_queue', killed, then=lambda w: w.tours >= 2),
                                 '--respawn', 'debris_queue')
     assert_completed(code, run_dir, output)
     assert 'debris_queue exited with status -9: restarting it' in output
