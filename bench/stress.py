@@ -30,7 +30,7 @@ RESULT_PATH = REPO / 'bench' / 'results' / 'stress.json'
 DEFAULT_FILES = ('test/system/test_graph.py', 'test/system/test_flight_computer.py',
                  'test/system/test_recorder_node.py', 'test/system/test_replay.py',
                  'test/system/test_repair.py', 'test/system/test_faults.py',
-                 'test/system/test_bad_input.py')
+                 'test/system/test_bad_input_processes.py')
 BUSY_LOOP = 'while True:\n    pass\n'
 
 
