@@ -68,8 +68,11 @@ def test_launcher_absurd_node_parameter_is_the_nodes_one_line(tmp_path):
     code, out, err = run([sys.executable, '-m', 'debris_bringup.launcher', '--params',
                           str(params), '--run-dir', str(tmp_path / 'run'), '--no-plot'],
                          tmp_path)
-    assert_one_line(code, out, err, 'mission: error: apf_planner: error: parameter '
+    # the planner and the queue (its tsp_obstacle costs) both take the apf section: the
+    # launcher names whichever refuses it first
+    assert_one_line(code, out, err, 'mission: error: ', ': error: parameter '
                     'apf.goal_scaling_exponent: must be in [1, 16]')
+    assert err.startswith(('mission: error: apf_planner: ', 'mission: error: debris_queue: '))
     log = (tmp_path / 'run' / 'logs' / 'apf_planner.log').read_text()
     assert 'Traceback' not in log
 

@@ -49,7 +49,7 @@ TOPICS = TopicNames(odom=FC_ODOM, accel_cmd=FC_CMD)
 TRUTH_TOPICS = TopicNames(odom=FC_TRUTH, accel_cmd=FC_CMD)
 A_MAX = 0.2                 # m/s^2, thruster saturation of the stand-in (= nmpc.a_max)
 TIME_SCALE = 4.0            # stand-in clock / wall clock: ~120 s of mission in ~30 s wall
-# Dropout on the stand-in clock (started once the graph listens): the chaser is then on the
+# Dropout on the stand-in clock after its first command (the mission's start): the chaser is on the
 # straight, obstacle-free leg T1 -> T6, so coasting through it is safe. 3.2 s of stand-in
 # time is 0.8 s wall: longer than the NMPC's odom_timeout_s (0.5 s) on either clock.
 DROPOUT_START_S, DROPOUT_S = 27.0, 3.2
@@ -115,9 +115,10 @@ class Watcher:
         rclpy.spin_once(self.node, timeout_sec=0.05)
 
     def graph_listening(self) -> bool:
-        """True once the planner and the NMPC both subscribe the stand-in's odometry."""
+        """True once the recorder subscribes the stand-in's odometry: the launcher starts the
+        planner (the mission) once the recorder holds the flight computer's odometry."""
         names = {i.node_name for i in self.node.get_subscriptions_info_by_topic(FC_ODOM)}
-        return {'apf_planner', 'nmpc_controller'} <= names
+        return 'recorder' in names
 
 
 def fly(tmp: Path, launcher_args: tuple[str, ...] = (), during=None, **standin_params):
@@ -133,7 +134,7 @@ def fly(tmp: Path, launcher_args: tuple[str, ...] = (), during=None, **standin_p
     standin = None
     try:
         poll(lambda: launcher.poll() is not None or watcher.graph_listening(), DEADLINE_S,
-             'the planner and NMPC to subscribe the flight computer odometry', watcher.spin)
+             'the recorder to subscribe the flight computer odometry', watcher.spin)
         assert launcher.poll() is None, (run_dir.parent / 'launcher.log').read_text()
         standin = start_standin(tmp / 'fc_standin.log', time_scale=TIME_SCALE,
                                 initial_position=dock, initial_velocity=[0.0, 0.0],
@@ -246,7 +247,8 @@ def test_standin_node_saturates_times_out_and_drops_odometry(tmp_path):
                       or t_now() > t_cmd_start + 2.0), DEADLINE_S, 'commands to be flown', spin)
         t_cmd_end = t_now()
         pub.publish(convert.accel_msg([0.0, 0.0], convert.time_msg(0.0), 'other_frame'))
-        poll(lambda: t_now() > max(t_cmd_end, 18.0) + 1.0, DEADLINE_S, 'coasting', spin)
+        poll(lambda: t_now() > max(t_cmd_end, t_cmd_start + 18.0) + 1.0, DEADLINE_S,
+             'coasting', spin)
     finally:
         stop(standin)
         node.destroy_node()
@@ -265,7 +267,8 @@ def test_standin_node_saturates_times_out_and_drops_odometry(tmp_path):
     assert odom_t[0] < 15.0, 'the probe heard the odometry only after the dropout start'
     gaps = np.diff(odom_t)
     assert gaps.max() == pytest.approx(2.0, abs=0.15)           # the dropout, on its clock
-    assert odom_t[np.argmax(gaps)] == pytest.approx(16.0, abs=0.15)
+    # 16 s after the first command it took: one sent between t_cmd_start and t_cmd_end
+    assert t_cmd_start + 16.0 - 0.15 <= odom_t[np.argmax(gaps)] <= t_cmd_end + 16.0
     assert np.median(gaps) == pytest.approx(1.0 / 20.0, rel=0.1)  # odom_rate_hz default
     assert got['reliable_odom'] == []                           # published best effort
     log = (tmp_path / 'standin.log').read_text()
@@ -361,7 +364,8 @@ def test_default_mission_flies_against_the_standin_without_simulator(tmp_path):
     gaps = np.diff(odom_t)
     i = int(np.argmax(gaps))
     assert gaps[i] == pytest.approx(DROPOUT_S, abs=0.2)
-    assert odom_t[i] == pytest.approx(DROPOUT_START_S, abs=0.2)
+    first_cmd_t = stamps(messages(bag, FC_CMD))[0]  # answers the odometry before the first
+    assert odom_t[i] == pytest.approx(first_cmd_t + DROPOUT_START_S, abs=0.3)  # one it took
     gap_start, gap_end = odom_t[i], odom_t[i + 1]
     # During it the NMPC holds (brake/zero thrust, reported 'odom_stale'); afterwards it
     # tracks again from fresh odometry.

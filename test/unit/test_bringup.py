@@ -120,3 +120,15 @@ def test_view_without_the_foxglove_sdk_is_one_line_and_exit_2(tmp_path, capsys, 
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and 'pip install foxglove-sdk' in err[0]
     assert not (tmp_path / 'run').exists()  # nothing started
+
+
+def test_a_best_effort_odometry_source_is_recorded_best_effort_from_the_start(tmp_path):
+    world = write_world(SMALL_WORLD, tmp_path / 'w.yaml')
+    fc = load_params(config_file('flight_computer.yaml'))
+    content, _ = describe_graph(world, fc, tmp_path / 'p.yaml', tmp_path / 'bag',
+                                simulator=False,
+                                remaps=parse_remaps(['/chaser/odom:=/fc/nav/odom']))
+    assert content['recorder']['ros__parameters']['best_effort_topics'] == ['/fc/nav/odom']
+    content, _ = describe_graph(world, load_params(config_file('mission.yaml')),
+                                tmp_path / 'p.yaml', tmp_path / 'bag')
+    assert 'best_effort_topics' not in content['recorder']['ros__parameters']

@@ -89,6 +89,7 @@ PERCENTILE = 99.0
 NO_FALLBACK = ('', 'false', '0', 'no', 'none')  # `fallback` values meaning the solver was used
 LATE_PERIODS = 3.0   # commands or statuses starting later than this many periods: lost
 GAP_PERIODS = 10.0   # a hole of this many periods in the commands or statuses: lost
+STAMP_MATCH_S = 1e-6  # s, two stamps this close are the same stamp (float s of int ns)
 MIN_GAP_S = 1.0      # s, and at least this long (odometry dropouts are not recording losses)
 
 
@@ -250,25 +251,35 @@ def _sequence_problems(what: str, samples: list[StatusSample]) -> list[str] | No
 
 def _unrecorded_odometry(rec: Recording, status_t: np.ndarray, end: float) -> list[str]:
     """Statuses that answer odometry samples the bag does not hold."""
-    held = np.round(rec.odom_t * NS_PER_S).astype(np.int64)
-    answered = np.round(status_t[status_t <= end] * NS_PER_S).astype(np.int64)
-    missing = np.setdiff1d(answered[answered > 0], held)
+    answered = status_t[(status_t <= end) & (status_t > 0)]
+    missing = answered[~_held(rec.odom_t, answered)]
     if len(missing):
         return [f'odometry: {len(missing)} samples answered by a status are not recorded '
-                f'(first at {missing[0] / NS_PER_S:.2f} s)']
+                f'(first at {missing[0]:.2f} s)']
     return []
 
 
 def _unrecorded_commands(rec: Recording, end: float) -> list[str]:
     """NMPC statuses whose command (same stamp) the bag does not hold."""
-    held = np.round(rec.cmd_t * NS_PER_S).astype(np.int64)
-    sent = np.array([round(s.t_s * NS_PER_S) for s in rec.nmpc if s.t_s < end],
-                    dtype=np.int64)
-    missing = np.setdiff1d(sent, held)
+    sent = np.array(sorted({s.t_s for s in rec.nmpc if s.t_s < end}), dtype=float)
+    missing = sent[~_held(rec.cmd_t, sent)]
     if len(missing):
         return [f'commands: {len(missing)} sent (their NMPC status is recorded) are not '
-                f'recorded (first at {missing[0] / NS_PER_S:.2f} s)']
+                f'recorded (first at {missing[0]:.2f} s)']
     return []
+
+
+def _held(stamps_s: np.ndarray, wanted_s: np.ndarray) -> np.ndarray:
+    """Which of ``wanted_s`` are in ``stamps_s`` (s; equal within STAMP_MATCH_S, as both come
+    from integer-ns stamps through float seconds)."""
+    held = np.sort(np.asarray(stamps_s, dtype=float))
+    wanted = np.asarray(wanted_s, dtype=float)
+    if len(held) == 0:
+        return np.zeros(len(wanted), dtype=bool)
+    k = np.searchsorted(held, wanted)
+    below = held[np.clip(k - 1, 0, len(held) - 1)]
+    above = held[np.clip(k, 0, len(held) - 1)]
+    return np.minimum(np.abs(wanted - below), np.abs(above - wanted)) <= STAMP_MATCH_S
 
 
 def _coverage(what: str, stamps: np.ndarray, start: float, end: float,

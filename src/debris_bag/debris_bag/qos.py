@@ -52,6 +52,7 @@ RECORD_QOS = {  # (reliable, transient_local) -> subscription profile
                                DurabilityPolicy.TRANSIENT_LOCAL),
 }
 DEFAULT_QOS_KEY = (True, False)  # no publisher known yet: reliable, volatile
+BEST_EFFORT_QOS_KEY = (False, False)  # ... of a topic that may have best-effort writers
 LATCHED_QOS_KEY = (True, True)   # ... of a topic known to be latched: reliable, transient_local
 
 

@@ -12,6 +12,11 @@ Start it with ``ros2 run debris_bag recorder --ros-args -p output_dir:=runs/x/ba
 * ``latched_topics`` (string[]): topics of ``topics`` subscribed transient_local from the
   start, before any publisher is known; default: the contract's latched topics
   (:data:`debris_core.topics.LATCHED_TOPICS`).
+* ``best_effort_topics`` (string[], default none): topics of ``topics`` subscribed best
+  effort (volatile) from the start, before any publisher is known, for a source that may
+  publish best effort (a flight computer's odometry; the launcher sets it when the graph's
+  ``odom_reliability`` is ``best_effort``): a best-effort subscription hears reliable and
+  best-effort writers alike, so nothing is lost while the publisher is discovered.
 * ``exclude_topics`` (string[], default none): topics never recorded.
 * ``compression`` (``zstd`` | ``lz4`` | ``none``), ``chunk_size_bytes`` (int),
   ``fsync_chunks`` (bool): how the MCAP file is written (see :mod:`debris_bag.writer`).
@@ -63,7 +68,8 @@ from debris_core import topics
 from debris_core.ros import contract, convert
 from debris_core.ros.runner import run_node
 from debris_bag.definitions import message_class, normalize_type_name
-from debris_bag.qos import (adapted_qos_key, describe_qos_key, LATCHED_QOS_KEY,
+from debris_bag.qos import (adapted_qos_key, BEST_EFFORT_QOS_KEY, DEFAULT_QOS_KEY,
+                            describe_qos_key, LATCHED_QOS_KEY,
                             message_times, publisher_profiles, qos_record, RECORD_QOS)
 from debris_bag.qos_profiles import QosProfileRecord
 from debris_bag.repair import resume_bag, unfinished_bag
@@ -101,9 +107,11 @@ def _message_key(publish_ns: int, sequence: int, data: bytes) -> tuple:
 class _Subscribed:
     """The recorder's state for one topic."""
 
-    def __init__(self, type_name: str, latched: bool = False) -> None:
+    def __init__(self, type_name: str, latched: bool = False,
+                 best_effort: bool = False) -> None:
         self.type_name = type_name
         self.latched = latched  # subscribed transient_local before any publisher is known
+        self.best_effort = best_effort  # ... or best effort
         self.subscriptions: list = []    # the current subscription
         self.qos_keys: list[tuple[bool, bool]] = []
         self.retiring: list = []         # replaced ones, destroyed once the new one matched
@@ -131,6 +139,7 @@ class RecorderNode(Node):
         self.topic_specs = self.declare_parameter('topics', DEFAULT_TOPICS).value
         self.latched = self.declare_parameter('latched_topics',
                                               list(topics.LATCHED_TOPICS)).value
+        self.best_effort = self.declare_parameter('best_effort_topics', STRING_ARRAY).value or []
         self.discover_all = self.declare_parameter('discover_all_topics', True).value
         self.discovery_period = self.declare_parameter('discovery_period_s', 0.5).value
         self.exclude = self.declare_parameter('exclude_topics', STRING_ARRAY).value or []
@@ -168,9 +177,9 @@ class RecorderNode(Node):
                 f'{recovered.damaged_path.parent}): {recovered.message_count} messages in '
                 f'{recovered.chunks} complete chunks recovered, stopped at '
                 f'{recovered.stop_reason}')
-        latched = set(self.latched)
+        latched, best_effort = set(self.latched), set(self.best_effort)
         for topic, type_name in always:
-            self._start_topic(topic, type_name, topic in latched)
+            self._start_topic(topic, type_name, topic in latched, topic in best_effort)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.discovery_timer = self.create_timer(self.discovery_period, self._discover,
                                                  clock=self._wall)
@@ -201,6 +210,13 @@ class RecorderNode(Node):
         for name in self.latched:
             if not str(name).startswith('/'):
                 raise ValueError(f'parameter latched_topics: {name!r} must be an absolute name')
+        for name in self.best_effort:
+            if not str(name).startswith('/'):
+                raise ValueError(f'parameter best_effort_topics: {name!r} must be an absolute '
+                                 f'name')
+            if name in self.latched:
+                raise ValueError(f'parameter best_effort_topics: {name!r} is also in '
+                                 f'latched_topics')
         if not isinstance(self.resume, bool):
             raise ValueError('parameter resume must be a bool')
         self.exclude = list(self.exclude) + [  # its own report
@@ -261,14 +277,15 @@ class RecorderNode(Node):
             self._skipped.add(topic)
             self.get_logger().warning(f'not recording {topic}: {reason}')
 
-    def _start_topic(self, topic: str, type_name: str, latched: bool = False) -> None:
+    def _start_topic(self, topic: str, type_name: str, latched: bool = False,
+                     best_effort: bool = False) -> None:
         try:
             message_class(type_name)
             self.bag.definitions.full_text(type_name)
         except ValueError as exc:
             self._skip(topic, str(exc))
             return
-        state = self._topics[topic] = _Subscribed(type_name, latched)
+        state = self._topics[topic] = _Subscribed(type_name, latched, best_effort)
         for key in self._recovered_keys.pop(topic, ()):  # copied from the unfinished bag
             state.is_duplicate(key)
         self._adapt(topic)
@@ -283,7 +300,8 @@ class RecorderNode(Node):
         """Subscribe ``topic`` with the QoS its publishers need (module docstring).
 
         With no publisher known, a latched topic of the contract is subscribed reliable and
-        transient_local, any other reliable and volatile. A publisher whose QoS the current
+        transient_local, one of ``best_effort_topics`` best effort, any other reliable and
+        volatile. A publisher whose QoS the current
         subscription cannot match (a best-effort flight computer's odometry) triggers the
         adaptation at once (the incompatible-QoS event), not at the next discovery round. A
         replaced subscription is destroyed only once its successor is matched to every
@@ -291,7 +309,11 @@ class RecorderNode(Node):
         """
         state = self._topics[topic]
         profiles = self._publisher_profiles(topic, state)
-        key = adapted_qos_key(profiles) if profiles or not state.latched else LATCHED_QOS_KEY
+        if profiles:
+            key = adapted_qos_key(profiles)
+        else:
+            key = (LATCHED_QOS_KEY if state.latched
+                   else BEST_EFFORT_QOS_KEY if state.best_effort else DEFAULT_QOS_KEY)
         if state.subscriptions and (not profiles or [key] == state.qos_keys):
             self._retire(state, len(profiles))
             return

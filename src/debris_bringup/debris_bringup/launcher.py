@@ -148,15 +148,17 @@ class StatusMonitor(Node):
         except ValueError:
             pass  # not this project's recorder: nothing to wait for
 
-    def behind(self, streams: list[str]) -> list[str]:
-        """Topics the recorder has not written up to the last status seen (see module doc).
+    def behind(self, streams: list[str], target_ns: int | None) -> list[str]:
+        """Topics the recorder has not written up to the status published at ``target_ns``.
 
         The mission status itself, and each stream the bag already holds that still has a
-        publisher: the stream's writer published past that status.
+        publisher: the stream's writer published past that status (see module doc). The
+        graph goes on after the outcome, so the target is the outcome's status, not the
+        newest one (a moving target a loaded recorder never reaches).
         """
-        if self.status_publish_ns is None:
+        if target_ns is None:
             return []
-        target = self.status_publish_ns
+        target = target_ns
         late = [] if self.recorded.get(self.status_topic, -1) >= target else [self.status_topic]
         return late + [t for t in streams if t in self.recorded and self.recorded[t] < target
                        and self.count_publishers(t) > 0]
@@ -209,8 +211,15 @@ def run(args: argparse.Namespace) -> int:
         t0 = time.monotonic()
         try:
             for spec in specs:  # the recorder first: it records the real (remapped) names
+                if spec.name == PLANNER and not simulator and RECORDER[2] in known:
+                    if not await_recorded_odometry(monitor, graph, names.odom,
+                                                   t0 + args.timeout):
+                        outcome = (f'timeout: no odometry on {names.odom} recorded'
+                                   if graph.alive(RECORDER[2]) else 'the recorder exited')
+                        break
                 graph.start(spec)
-            outcome = supervise(args, graph, monitor, simulator, t0 + args.timeout)
+            else:
+                outcome = supervise(args, graph, monitor, simulator, t0 + args.timeout)
             wait_for_recording(monitor, graph,
                                [names.odom, names.accel_cmd, names.nmpc_status])
         finally:
@@ -231,6 +240,23 @@ def run(args: argparse.Namespace) -> int:
                   outcome=outcome)
 
 
+def await_recorded_odometry(monitor: StatusMonitor, graph: Graph, odom_topic: str,
+                            deadline: float) -> bool:
+    """Flight-computer mode: hold the planner (the mission's start) until the recorder holds
+    the navigation source's odometry, so the bag has the flight from its first sample (a
+    recorder that discovers a running flight computer later than the planner would miss it).
+
+    One line while waiting; False if the recorder died or ``deadline`` (monotonic s) passed.
+    """
+    print(f'  waiting for the flight computer\'s odometry on {odom_topic} to be recorded '
+          f'before the planner starts', flush=True)
+    while odom_topic not in monitor.recorded:
+        if not graph.alive(RECORDER[2]) or time.monotonic() >= deadline:
+            return False
+        rclpy.spin_once(monitor, timeout_sec=0.05)
+    return True
+
+
 def wait_for_recording(monitor: StatusMonitor, graph: Graph, streams: list[str],
                        deadline_s: float = RECORDING_WAIT_S) -> bool:
     """Before the recorder is stopped: wait until it holds the last status the launcher saw.
@@ -242,7 +268,8 @@ def wait_for_recording(monitor: StatusMonitor, graph: Graph, streams: list[str],
     warning line naming what is missing. Returns True if the bag holds it all.
     """
     deadline = time.monotonic() + deadline_s
-    while (late := monitor.behind(streams)) and time.monotonic() < deadline:
+    target_ns = monitor.status_publish_ns  # the outcome's status: later ones do not move it
+    while (late := monitor.behind(streams, target_ns)) and time.monotonic() < deadline:
         if not graph.alive(RECORDER[2]):
             return False
         rclpy.spin_once(monitor, timeout_sec=0.05)

@@ -269,9 +269,13 @@ def describe_graph(world_file: Path, user: dict, params_file: Path, bag_dir: Pat
     if not view:  # the file holds the sections of the nodes that run
         params.pop(VIEWER[2], None)
     remaps = dict(remaps or {})
+    names = topic_names(remaps, namespace)
+    if record and any(params.get(name, {}).get('ros__parameters', {}).get('odom_reliability')
+                      == 'best_effort' for name in params):
+        # the odometry source may publish best effort: recorded so from its first sample
+        params[RECORDER[2]]['ros__parameters'].setdefault('best_effort_topics', [names.odom])
     if record and (remaps or namespace != '/'):  # the run's names from the start
         recorder = params[RECORDER[2]]['ros__parameters']
-        names = topic_names(remaps, namespace)
         run_name = {topic: getattr(names, field) for topic, field in REMAPPABLE.items()
                     if field is not None}
         if remaps:

@@ -88,7 +88,8 @@ class StandinConfig:
     seed: int = 0
     """Seed of the noise generator (numpy default_rng), >= 0."""
     dropout_start_s: float = 0.0
-    """Start of the scheduled odometry dropout, s since the stand-in started, >= 0."""
+    """Start of the scheduled odometry dropout, s of stand-in time after the first command
+    it accepted (the mission's start, however long the graph took to come up), >= 0."""
     dropout_duration_s: float = 0.0
     """Length of the dropout, s of stand-in time (0: no dropout), >= 0."""
     command_timeout_s: float = 0.5
@@ -165,6 +166,7 @@ class FcStandinNode(Node):
         self.rng = np.random.default_rng(c.seed)
         self.counts = {'commands': 0, 'rejected': 0, 'saturated': 0, 'odom': 0, 'dropped': 0}
         self.in_dropout = False
+        self.first_cmd_t: float | None = None   # s, stand-in time of the first command
         self.next_status_t = STATUS_LOG_PERIOD_S
         self._mono0 = time.monotonic()
         self._system0_ns = time.time_ns()
@@ -237,6 +239,8 @@ class FcStandinNode(Node):
             self.counts['saturated'] += 1
         self.cmd, self.cmd_t = clipped, t
         self.counts['commands'] += 1
+        if self.first_cmd_t is None:
+            self.first_cmd_t = t
 
     def _on_clock_tick(self) -> None:
         t = self.now_s()
@@ -251,7 +255,8 @@ class FcStandinNode(Node):
         if self.truth_pub is not None:
             self.truth_pub.publish(convert.odom_msg(self.x, c.dim, stamp, c.frame_id,
                                                     c.child_frame_id))
-        dropout = c.dropout_start_s <= t < c.dropout_start_s + c.dropout_duration_s
+        start = None if self.first_cmd_t is None else self.first_cmd_t + c.dropout_start_s
+        dropout = start is not None and start <= t < start + c.dropout_duration_s
         if dropout != self.in_dropout:
             self.in_dropout = dropout
             self.get_logger().warn(f'odometry dropout {"starts" if dropout else "ends"} at '
