@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from pathlib import Path
 import signal
 import subprocess
@@ -364,8 +365,15 @@ def test_default_mission_flies_against_the_standin_without_simulator(tmp_path):
     gaps = np.diff(odom_t)
     i = int(np.argmax(gaps))
     assert gaps[i] == pytest.approx(DROPOUT_S, abs=0.2)
-    first_cmd_t = stamps(messages(bag, FC_CMD))[0]  # answers the odometry before the first
-    assert odom_t[i] == pytest.approx(first_cmd_t + DROPOUT_START_S, abs=0.3)  # one it took
+    # it starts DROPOUT_START_S after the first command the stand-in took (logged), which
+    # is at most a few odometry periods plus the first match after the first one sent
+    logged = re.search(r'odometry dropout starts at t = ([0-9.]+) s',
+                       (tmp_path / 'fc_standin.log').read_text())
+    assert logged, 'the stand-in did not log its dropout'
+    assert odom_t[i] == pytest.approx(float(logged.group(1)), abs=0.1)
+    first_cmd_t = stamps(messages(bag, FC_CMD))[0]
+    assert first_cmd_t + DROPOUT_START_S <= float(logged.group(1)) + 0.1
+    assert float(logged.group(1)) < first_cmd_t + DROPOUT_START_S + 3.0
     gap_start, gap_end = odom_t[i], odom_t[i + 1]
     # During it the NMPC holds (brake/zero thrust, reported 'odom_stale'); afterwards it
     # tracks again from fresh odometry.

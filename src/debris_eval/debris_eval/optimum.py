@@ -39,6 +39,8 @@ from nmpc_controller.trajectory import Phase, solve_phases, TrajectoryError
 
 VARIANTS = ('rest', 'capture')
 DETOUR_GAP_M = 0.05    # m, the detour waypoint lies this far outside the inflated sphere
+CLEARANCE_TOL_M = 0.005  # m, a solution keeps margin_m minus this from every sphere (the
+#                          constraints hold at the samples; between them the chord cuts in)
 
 
 @dataclass(frozen=True)
@@ -161,6 +163,9 @@ def minimum_fuel(tour: np.ndarray, centers: np.ndarray, radii: np.ndarray, a_max
             result = _optimise_split(x0, tour, guess, centers, radii, model, a_max, times0, cfg)
         except TrajectoryError:
             continue
+        if min(tr.clearance_m for tr in result[2]) < cfg.margin_m - CLEARANCE_TOL_M:
+            continue  # it left the spheres it was solved against (obstacle_range_m) and came
+            #           closer than the margin to another: not a solution of the problem
         solved += 1
         if best is None or result[0] < best[0]:
             best, best_k = result, k
