@@ -73,11 +73,17 @@ bench-orbit: build
 	$(ENV) python bench/orbit_bench.py
 
 # WORLDS, SEED and EXECUTOR (process | dask) are arguments: make bench-campaign WORLDS=500 SEED=1
+# TARGETS and OBSTACLES set the world class: the harder one is TARGETS=6 OBSTACLES=15
 WORLDS ?= 500
 SEED ?= 1
 EXECUTOR ?= process
+TARGETS ?= 4
+OBSTACLES ?= 6
+CAMPAIGN ?= campaign# the result files: bench/results/$(CAMPAIGN).json, $(CAMPAIGN)_worlds.json
 bench-campaign: build
-	$(ENV) python bench/campaign_bench.py --worlds $(WORLDS) --seed $(SEED) --executor $(EXECUTOR)
+	$(ENV) python bench/campaign_bench.py --worlds $(WORLDS) --seed $(SEED) --executor $(EXECUTOR) \
+		--targets $(TARGETS) --obstacles $(OBSTACLES) --out bench/results/$(CAMPAIGN).json \
+		--details bench/results/$(CAMPAIGN)_worlds.json
 
 # The process-level tests ROUNDS times beside BUSY busy CPU loops: pass counts per test.
 ROUNDS ?= 5
