@@ -119,8 +119,8 @@ def _int(values: Mapping[str, str], key: str) -> int | None:
     return int(round(v)) if v is not None else None
 
 
-def _stamp_value_ns(values: Mapping[str, str], key: str) -> int | None:
-    """Parse a stamp key-value given in integer nanoseconds (e.g. ``odom_stamp``)."""
+def _int_value(values: Mapping[str, str], key: str) -> int | None:
+    """Parse an integer key-value (``odom_stamp``, ``path_stamp`` in ns; ``seq``)."""
     try:
         return int(str(values[key]).strip())
     except (KeyError, ValueError):
@@ -202,7 +202,7 @@ def recording_problems(rec: Recording, t_end: float | None = None) -> list[str]:
         problems.append('no /debris/obstacles message (the world is missing)')
     end = float(rec.odom_t[-1]) if t_end is None else float(t_end)
     odom_period = float(np.median(np.diff(rec.odom_t))) if len(rec.odom_t) > 1 else 0.0
-    status_t = np.array(sorted({_stamp_value_ns(s.values, 'odom_stamp') or 0
+    status_t = np.array(sorted({_int_value(s.values, 'odom_stamp') or 0
                                 for s in rec.mission}), dtype=float) / NS_PER_S
     mission_seq = _sequence_problems('mission statuses', rec.mission)
     if len(status_t) == 0:
@@ -212,7 +212,7 @@ def recording_problems(rec: Recording, t_end: float | None = None) -> list[str]:
                               odom_period, counted=mission_seq is not None)
         problems += mission_seq or []
         problems += _unrecorded_odometry(rec, status_t, end)
-    planned = [_stamp_value_ns(s.values, 'path_stamp') for s in rec.mission]
+    planned = [_int_value(s.values, 'path_stamp') for s in rec.mission]
     planned = [p for p in planned if p is not None and p >= 0]
     if planned:
         first_leg = min(planned) / NS_PER_S
@@ -230,7 +230,7 @@ def recording_problems(rec: Recording, t_end: float | None = None) -> list[str]:
 
 def _sequence_problems(what: str, samples: list[StatusSample]) -> list[str] | None:
     """Losses seen in the publishers' ``seq`` counts (None: the statuses carry none)."""
-    seqs = [_stamp_value_ns(s.values, 'seq') for s in sorted(samples, key=lambda s: s.log_ns)]
+    seqs = [_int_value(s.values, 'seq') for s in sorted(samples, key=lambda s: s.log_ns)]
     if not seqs or any(q is None or q <= 0 for q in seqs):
         return None
     out = []
@@ -348,7 +348,7 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>',
     t_start = float(rec.cmd_t[0]) if len(rec.cmd_t) else float(rec.odom_t[0])
     log_start = int(rec.cmd_log_ns[0]) if len(rec.cmd_t) else int(rec.odom_log_ns[0])
     if complete is not None:
-        stamp_ns = _stamp_value_ns(complete.values, 'odom_stamp')
+        stamp_ns = _int_value(complete.values, 'odom_stamp')
         t_end = stamp_ns / NS_PER_S if stamp_ns is not None else complete.t_s
         log_end = complete.log_ns
     else:
