@@ -204,16 +204,13 @@ class RecorderNode(Node):
         names = [name for name, _ in always]
         if len(set(names)) != len(names):
             raise ValueError('parameter topics: a topic is listed twice')
-        for name in self.exclude:
-            if not str(name).startswith('/'):
-                raise ValueError(f'parameter exclude_topics: {name!r} must be an absolute name')
-        for name in self.latched:
-            if not str(name).startswith('/'):
-                raise ValueError(f'parameter latched_topics: {name!r} must be an absolute name')
+        for parameter, names in (('exclude_topics', self.exclude),
+                                 ('latched_topics', self.latched),
+                                 ('best_effort_topics', self.best_effort)):
+            for name in names:
+                if not str(name).startswith('/'):
+                    raise ValueError(f'parameter {parameter}: {name!r} must be an absolute name')
         for name in self.best_effort:
-            if not str(name).startswith('/'):
-                raise ValueError(f'parameter best_effort_topics: {name!r} must be an absolute '
-                                 f'name')
             if name in self.latched:
                 raise ValueError(f'parameter best_effort_topics: {name!r} is also in '
                                  f'latched_topics')
