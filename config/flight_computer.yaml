@@ -67,7 +67,7 @@ nmpc_controller:
       smoothness_weight: 0.0
       keepout_margin: 0.1       # m
       max_obstacles: 8
-      solver: sqp_qpoases
+      solver: sqp_daqp
 
 recorder:
   ros__parameters:

@@ -86,7 +86,7 @@ nmpc_controller:
       smoothness_weight: 10000.0    # lambda_2
       keepout_margin: 2.0       # m
       max_obstacles: 8
-      solver: sqp_qpoases
+      solver: sqp_daqp
 
 recorder:
   ros__parameters:

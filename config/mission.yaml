@@ -65,7 +65,7 @@ nmpc_controller:
       smoothness_weight: 0.0    # (the paper's eq. 8: 1 and 10, config/paper.yaml)
       keepout_margin: 0.1       # m
       max_obstacles: 8
-      solver: sqp_qpoases     # condensed QP, qpOASES hot start (make bench-nmpc)
+      solver: sqp_daqp        # condensed QP, DAQP hot start (make bench-nmpc)
       rti: true               # one SQP step per control period (real-time iteration)
 
 recorder:

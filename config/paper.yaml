@@ -57,7 +57,7 @@ nmpc_controller:
       smoothness_weight: 10.0   # lambda_2, paper eq. 8
       keepout_margin: 0.1
       max_obstacles: 8
-      solver: sqp_qpoases
+      solver: sqp_daqp
       rti: true
 
 recorder:

@@ -16,7 +16,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>casadi-pip</exec_depend>
-  <!-- clarabel (pip): no rosdep key, see README.md -->
+  <!-- clarabel and daqp (pip): no rosdep key, see README.md -->
 
   <test_depend>python3-pytest</test_depend>
 

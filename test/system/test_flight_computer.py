@@ -414,7 +414,7 @@ def test_killed_and_restarted_nmpc_completes_the_mission(tmp_path):
     m = assert_mission_succeeded(run_dir)
     assert m['legs_planned'] == 7  # the planner kept the mission: no leg planned again
     nmpc_log = (run_dir / 'logs' / 'nmpc_controller.log').read_text()
-    assert nmpc_log.count('NMPC sqp_qpoases') == 2  # two processes wrote the log
+    assert nmpc_log.count('NMPC sqp_daqp') == 2  # two processes wrote the log
     # The kill shows as a gap in the commands; the restarted process flew the rest.
     cmd_t = stamps(messages(run_dir / 'bag', FC_CMD))
     gaps = np.diff(cmd_t)

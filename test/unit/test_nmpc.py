@@ -48,7 +48,7 @@ def test_structured_solvers_agree_with_ipopt_on_a_fixed_problem():
     # the keep-out of the first circle (0.2 m + 0.1 m margin) is active in the solution
     clearance = np.linalg.norm(ref.x_plan[:, :2] - problem[4][0], axis=1) - 0.3
     assert clearance.min() == pytest.approx(0.0, abs=1e-6)
-    for solver in ('sqp_qpoases', 'sqp_hpipm', 'fatrop'):
+    for solver in ('sqp_daqp', 'sqp_qpoases', 'sqp_hpipm', 'fatrop'):
         result = NmpcSolver(NmpcConfig(solver=solver, rti=False, tol=1e-6, max_iter=500),
                             2).solve(*problem)
         assert result.success, (solver, result.status)
@@ -89,8 +89,8 @@ def test_rti_closed_loop_matches_the_converged_sqp():
     np.testing.assert_allclose(runs[True][0][-1], runs[False][0][-1], atol=1e-3)
 
 
-@pytest.mark.parametrize('solver, rti', [('sqp_qpoases', True), ('sqp_hpipm', True),
-                                         ('sqp_qpoases', False)])
+@pytest.mark.parametrize('solver, rti', [('sqp_daqp', True), ('sqp_qpoases', True),
+                                         ('sqp_hpipm', True), ('sqp_qpoases', False)])
 def test_bounds_hold_and_fixed_target_reached_at_rest(solver, rti):
     target = np.array([3.0, -2.0])
     nmpc = NmpcSolver(NmpcConfig(solver=solver, rti=rti), 2)
@@ -117,7 +117,7 @@ def test_three_dimensional_target_reached():
     np.testing.assert_allclose(states[-1, 3:], 0.0, atol=1e-3)
 
 
-@pytest.mark.parametrize('solver', ['sqp_qpoases', 'sqp_hpipm'])
+@pytest.mark.parametrize('solver', ['sqp_daqp', 'sqp_qpoases', 'sqp_hpipm'])
 def test_keepout_respected_around_a_sphere_on_the_straight_line(solver):
     # the reference runs straight through the sphere (centre 3 cm off the line)
     center, radius, margin = np.array([2.0, 0.03]), 0.5, 0.1
@@ -186,8 +186,9 @@ def test_fallback_brakes_when_the_solver_cannot_converge():
     assert np.all(np.isfinite(result.x_plan))
 
 
-@pytest.mark.parametrize('solver, rti', [('sqp_qpoases', True), ('sqp_hpipm', True),
-                                         ('sqp_qpoases', False), ('ipopt', False)])
+@pytest.mark.parametrize('solver, rti', [('sqp_daqp', True), ('sqp_qpoases', True),
+                                         ('sqp_hpipm', True), ('sqp_qpoases', False),
+                                         ('ipopt', False)])
 def test_absurd_start_never_gives_nan_or_out_of_box(solver, rti):
     nmpc = NmpcSolver(NmpcConfig(solver=solver, rti=rti, max_iter=20), 2)
     # 1e9 m away at 1e4 m/s, inside an obstacle, with a reference at rest at the origin
@@ -202,7 +203,7 @@ def test_absurd_start_never_gives_nan_or_out_of_box(solver, rti):
 
 
 def test_fallback_uses_the_shifted_plan_then_brakes_on_garbage_output():
-    nmpc = NmpcSolver(NmpcConfig(), 2)
+    nmpc = NmpcSolver(NmpcConfig(solver='sqp_qpoases'), 2)  # a CasADi solver: its output
     problem = fixed_problem()
     good = nmpc.solve(*problem)
     assert good.success and good.fallback == ''
@@ -271,7 +272,7 @@ def test_bad_inputs_rejected(shared_solver, index, value, match):
 @pytest.mark.parametrize('solver, model, mean_motion', [
     ('sqp_qpoases', 'double_integrator', 0.0), ('sqp_hpipm', 'double_integrator', 0.0),
     ('ipopt', 'double_integrator', 0.0), ('sqp_qpoases', 'clohessy_wiltshire', 1.1e-3),
-    ('sqp_hpipm', 'clohessy_wiltshire', 1.1e-3)])
+    ('sqp_hpipm', 'clohessy_wiltshire', 1.1e-3), ('sqp_daqp', 'clohessy_wiltshire', 1.1e-3)])
 def test_prediction_is_the_shared_exact_model(solver, model, mean_motion):
     nmpc = NmpcSolver(NmpcConfig(solver=solver, rti=False, model=model,
                                  mean_motion=mean_motion), 2)
@@ -283,3 +284,110 @@ def test_prediction_is_the_shared_exact_model(solver, model, mean_motion):
     for k, u in enumerate(result.u_plan):
         x = plant.step(x, u)
         np.testing.assert_allclose(result.x_plan[k + 1], x, atol=1e-12)
+
+
+def random_problem(rng, n_obs):
+    """A random state, reference and field near the horizon (2D), for the DAQP checks."""
+    x0 = np.concatenate([rng.uniform(-1.0, 1.0, 2), rng.uniform(-0.3, 0.3, 2)])
+    u_prev = rng.uniform(-A_MAX, A_MAX, 2)
+    heading = rng.uniform(0.0, 2.0 * np.pi)
+    steps = np.arange(1, N + 1)[:, None] * 0.03 * np.array([np.cos(heading), np.sin(heading)])
+    ref_pos = x0[:2] + steps
+    ref_vel = np.tile(0.3 * np.array([np.cos(heading), np.sin(heading)]), (N, 1))
+    centers = x0[:2] + rng.uniform(-0.8, 0.8, (n_obs, 2))
+    radii = rng.uniform(0.05, 0.3, n_obs)
+    return x0, u_prev, ref_pos, ref_vel, centers, radii
+
+
+@pytest.mark.parametrize('n_obs', [0, 3, 8, 12])
+def test_daqp_rti_step_solves_the_same_qp_as_qpoases(n_obs):
+    # cold steps on random problems (fewer spheres than slots, as many, more): same plan
+    rng = np.random.default_rng(100 + n_obs)
+    for _ in range(10):
+        problem = random_problem(rng, n_obs)
+        plans = [NmpcSolver(NmpcConfig(solver=solver), 2).solve(*problem)
+                 for solver in ('sqp_qpoases', 'sqp_daqp')]
+        assert all(p.success for p in plans), [p.status for p in plans]
+        np.testing.assert_array_equal(plans[0].obstacle_indices, plans[1].obstacle_indices)
+        np.testing.assert_allclose(plans[1].u_plan, plans[0].u_plan, atol=1e-8)
+        assert plans[1].max_slack_m == pytest.approx(plans[0].max_slack_m, abs=1e-8)
+
+
+def test_daqp_closed_loop_follows_the_qpoases_one_around_a_sphere():
+    # hot-started steps along a leg that must leave the line for a sphere: same flight
+    center, radius = np.array([2.0, 0.03]), 0.5
+    flights = [closed_loop(NmpcSolver(NmpcConfig(solver=solver), 2), np.zeros(4),
+                           leader(PathReference(np.array([[0.0, 0.0], [4.0, 0.0]]), 0.3, 0.05)),
+                           center[None, :], np.array([radius]), 400)
+               for solver in ('sqp_qpoases', 'sqp_daqp')]  # a reference each (it is stateful)
+    assert all(r.success for r in flights[1][2])
+    np.testing.assert_allclose(flights[1][0], flights[0][0], atol=1e-8)
+    distance = np.linalg.norm(flights[1][0][:, :2] - center, axis=1)
+    assert distance.min() >= radius + 0.1 - 1e-3
+
+
+def test_condensed_qp_is_the_casadi_transcription():
+    # the NumPy data of sqp_daqp against CasADi's own cost and keep-out rows at random points
+    import casadi as ca
+    problem = NmpcProblem(NmpcConfig(solver='sqp_daqp'), 2)
+    qp, lay = problem.condensed, problem.layout
+    nlp = problem.nlp
+    fun = ca.Function('f', [nlp['x'], nlp['p']], [ca.gradient(nlp['f'], nlp['x']), nlp['g']])
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        w, param = rng.normal(size=lay.n_var), rng.normal(size=lay.n_param)
+        param[lay.p_rad:] = np.abs(param[lay.p_rad:])
+        grad, g_val = (np.array(v).ravel() for v in fun(w, param))
+        np.testing.assert_allclose(qp.hessian @ w + qp.grad_param @ param[:lay.p_ref]
+                                   + qp.grad_const, grad, rtol=1e-12, atol=1e-9)
+        pos = (qp.pos_state @ param[:4] + qp.pos_control @ w)  # (N, 2)
+        centers, radii = lay.obstacle_views(param)
+        dist = np.sqrt(((pos[:, None, :] - centers[None]) ** 2).sum(axis=2) + 1e-9)
+        keepout = dist + w[qp.slack_cols][:, None] - radii[None, :]
+        np.testing.assert_allclose(keepout.ravel(), g_val, rtol=1e-12, atol=1e-12)
+
+
+def test_daqp_needs_a_positive_definite_hessian():
+    # no L2 slack penalty: the slacks enter the cost linearly, the Hessian is singular
+    with pytest.raises(ValueError, match='slack_weight_l2'):
+        NmpcSolver(NmpcConfig(solver='sqp_daqp', slack_weight_l2=0.0), 2)
+    NmpcSolver(NmpcConfig(solver='sqp_qpoases', slack_weight_l2=0.0), 2)  # qpOASES copes
+
+
+def test_daqp_failure_falls_back_then_recovers(monkeypatch):
+    import daqp
+    nmpc = NmpcSolver(NmpcConfig(solver='sqp_daqp'), 2)
+    problem = fixed_problem()
+    good = nmpc.solve(*problem)
+    assert good.success and good.fallback == ''
+
+    class NanModel(daqp.Model):  # the QP solver "returns" NaN
+        def solve(self):
+            y, fval, flag, info = super().solve()
+            return y * np.nan, fval, flag, info
+
+    real_model = daqp.Model
+    monkeypatch.setattr(daqp, 'Model', NanModel)
+    nmpc._daqp.reset()
+    result = nmpc.solve(*problem)
+    assert not result.success and result.fallback == 'shifted_plan'
+    np.testing.assert_array_equal(result.u, good.u_plan[1])
+    monkeypatch.setattr(daqp, 'Model', real_model)
+    recovered = nmpc.solve(*problem)
+    assert recovered.success and recovered.fallback == ''
+
+
+def test_daqp_rti_step_in_3d_with_the_orbital_model():
+    # the LEO configuration's kind of problem: Clohessy-Wiltshire prediction, 3D, heavy effort
+    rng = np.random.default_rng(7)
+    config = {'model': 'clohessy_wiltshire', 'mean_motion': 1.1e-3, 'dt': 2.0,
+              'ctrl_effort_weight': 1.0e4, 'a_max': 1.0e-3}
+    for _ in range(5):
+        x0 = np.concatenate([rng.uniform(-5.0, 5.0, 3), rng.uniform(-0.05, 0.05, 3)])
+        target = x0[:3] + rng.uniform(-3.0, 3.0, 3)
+        problem = (x0, np.zeros(3), np.tile(target, (N, 1)), np.zeros((N, 3)),
+                   x0[:3] + rng.uniform(-2.0, 2.0, (4, 3)), rng.uniform(0.2, 0.5, 4))
+        plans = [NmpcSolver(NmpcConfig(solver=solver, **config), 3).solve(*problem)
+                 for solver in ('sqp_qpoases', 'sqp_daqp')]
+        assert all(p.success for p in plans), [p.status for p in plans]
+        np.testing.assert_allclose(plans[1].u_plan, plans[0].u_plan, atol=1e-9)

@@ -31,7 +31,7 @@ def is_frame_id(value: object) -> bool:
 
 def all_finite(arr: np.ndarray) -> bool:
     """True when every entry of ``arr`` is finite (fast path: a finite sum; exact either way)."""
-    return math.isfinite(arr.sum()) or bool(np.isfinite(arr).all())
+    return math.isfinite(np.add.reduce(arr, axis=None)) or bool(np.isfinite(arr).all())
 
 
 def check_obstacles(centers: np.ndarray, radii: np.ndarray, dim: int | None = None, *,

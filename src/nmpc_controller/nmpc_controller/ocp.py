@@ -31,9 +31,10 @@ the model here):
   (so the smoothness term keeps the Lagrangian Hessian block diagonal) and stage controls
   ``w_k = [u_k, sigma_k]``; constraints ordered per stage (dynamics gap, then the keep-out
   rows of the stage). This is the layout the Riccati QP solver HPIPM and FATROP require.
-* condensed (``sqp_qpoases``): the linear dynamics are eliminated (the states are affine in
-  the controls), leaving ``N (dim + 1)`` variables solved by the dense active-set QP solver
-  qpOASES, which CasADi hot-starts from the previous control period's active set.
+* condensed (``sqp_daqp``, ``sqp_qpoases``): the linear dynamics are eliminated (the states
+  are affine in the controls), leaving ``N (dim + 1)`` variables solved by a dense
+  active-set QP solver hot-started from the previous control period's active set: DAQP on
+  NumPy data (``CondensedQp``, ``nmpc_controller.daqp_rti``) or qpOASES through CasADi.
 
 The SQP variants use a Gauss-Newton Hessian: the cost Hessian, constant and positive
 definite. The keep-out curvature is left out, so every QP is convex and each linearised
@@ -44,11 +45,12 @@ function (linearisation + QP); with ``rti=False`` CasADi's ``sqpmethod`` iterate
 convergence. ``ipopt`` solves the structured NLP with its exact Hessian and is the
 reference.
 
-Why condensed + qpOASES is the default: with the CasADi 3.8.2 wheels on the project's
-2-core machine, one HPIPM QP of the structured problem (N = 20, 8 keep-out rows per stage)
-takes about 0.5-0.7 ms (its bundled BLASFEO is the generic, non-vectorised build), the
-hot-started dense qpOASES QP of the condensed problem about 0.2 ms; ``bench/nmpc_bench.py``
-measures all variants side by side.
+Why condensed + DAQP is the default: with the CasADi 3.8.2 wheels on the project's 2-core
+machine, one HPIPM QP of the structured problem (N = 20, 8 keep-out rows per stage) takes
+about 0.5-0.7 ms (its bundled BLASFEO is the generic, non-vectorised build), the hot-started
+dense qpOASES QP of the condensed problem about 0.2 ms, and DAQP on the same QP posed as a
+least-distance problem (the constant Hessian factorised once) a fraction of that, with no
+CasADi call per period; ``bench/nmpc_bench.py`` measures all variants side by side.
 """
 from __future__ import annotations
 
@@ -66,9 +68,9 @@ from debris_core.checks import is_finite_real
 from debris_core.config import setting
 from debris_core.dynamics import LinearModel, SUPPORTED_DIMS, make_model
 
-SOLVERS = ('sqp_qpoases', 'sqp_hpipm', 'ipopt', 'fatrop')
+SOLVERS = ('sqp_daqp', 'sqp_qpoases', 'sqp_hpipm', 'ipopt', 'fatrop')
 STRUCTURED_SOLVERS = ('sqp_hpipm', 'ipopt', 'fatrop')
-SQP_SOLVERS = ('sqp_qpoases', 'sqp_hpipm')
+SQP_SOLVERS = ('sqp_daqp', 'sqp_qpoases', 'sqp_hpipm')
 HPIPM_MODES = ('speed_abs', 'speed', 'balance', 'robust')
 DISTANCE_EPS_M2 = 1.0e-9  # m^2, smooths |p - c| at p = c
 FUNCTION_INPUTS = ('x0', 'p', 'lbx', 'ubx', 'lbg', 'ubg', 'lam_x0', 'lam_g0')
@@ -103,8 +105,9 @@ class NmpcConfig:
     """Small L2 penalty per m^2 of keep-out slack (keeps the slack unique, the QP strict)."""
     max_obstacles: int = setting(8, range=(1, 64))
     """K: the K obstacles nearest to the horizon enter the OCP (fixed-size parameter)."""
-    solver: str = setting('sqp_qpoases', choices=SOLVERS)
-    """One of SOLVERS: 'sqp_qpoases' (default, fastest here), 'sqp_hpipm', 'ipopt', 'fatrop'."""
+    solver: str = setting('sqp_daqp', choices=SOLVERS)
+    """One of SOLVERS: 'sqp_daqp' (default, fastest here: condensed QP, DAQP hot start),
+    'sqp_qpoases' (the same QP by qpOASES through CasADi), 'sqp_hpipm', 'ipopt', 'fatrop'."""
     max_iter: int = setting(50, range=(1, 100000))
     """Iteration limit of the converged solvers (SQP, IPOPT or FATROP iterations; not RTI)."""
     tol: float = 1e-6
@@ -151,6 +154,30 @@ class NmpcConfig:
         make_model(self.model, SUPPORTED_DIMS[0], self.mean_motion)  # name + mean motion rule
         if not isinstance(self.solver_options, dict):
             raise ValueError('solver_options must be a dict')
+
+
+@dataclass(frozen=True)
+class CondensedQp:
+    """The condensed OCP as NumPy data (decision vector ``w`` of the condensed layout).
+
+    Cost ``0.5 w' H w + (Q p + c)' w + const`` with ``p`` the first ``p_ref`` parameters
+    ``[x0, u_prev, vec(ref_pos), vec(ref_vel), vec(u_ref)]``; predicted positions
+    ``p_{k+1} = Phi_k x0 + G_k w`` (m, map frame); keep-out row ``(k, j)`` is
+    ``sqrt(|p_{k+1} - c_j|^2 + eps) + w[slack_cols[k]] - r_j >= 0``.
+    """
+
+    hessian: np.ndarray
+    """H, (n_var, n_var): constant and positive definite (the Gauss-Newton Hessian)."""
+    grad_param: np.ndarray
+    """Q, (n_var, p_ref): the cost gradient's Jacobian in the parameters."""
+    grad_const: np.ndarray
+    """c, (n_var,): the cost gradient at w = 0, p = 0 (the L1 slack weight)."""
+    pos_state: np.ndarray
+    """Phi, (N, dim, 2 dim): position at step k + 1 from the initial state."""
+    pos_control: np.ndarray
+    """G, (N, dim, n_var): position at step k + 1 from the decision vector."""
+    slack_cols: np.ndarray
+    """(N,) index of the keep-out slack ``sigma_k`` in ``w``."""
 
 
 class NmpcLayout:
@@ -205,7 +232,9 @@ class NmpcProblem:
 
     ``function`` is what one control period calls: an nlpsol, or with RTI one Gauss-Newton
     SQP step with the same interface (inputs ``FUNCTION_INPUTS``, outputs ``x``, ``lam_x``,
-    ``lam_g``). ``bounds()`` gives its box and constraint bounds.
+    ``lam_g``). ``bounds()`` gives its box and constraint bounds. With ``sqp_daqp`` and RTI
+    there is no CasADi function: ``condensed`` holds the same problem as NumPy data
+    (``CondensedQp``), which ``nmpc_controller.daqp_rti`` solves.
     """
 
     def __init__(self, config: NmpcConfig, dim: int) -> None:
@@ -227,7 +256,12 @@ class NmpcProblem:
         with quiet_stdout():  # qpOASES prints its licence banner on creation
             x_all, param, cost, g_all = self._transcribe()
             self.nlp = {'x': x_all, 'p': param, 'f': cost, 'g': g_all}
-            self.function = self._solver_function(x_all, param, cost, g_all)
+            self.condensed: CondensedQp | None = None
+            self.function: ca.Function | None = None
+            if self.rti and config.solver == 'sqp_daqp':
+                self.condensed = self._condensed_qp(x_all, param, cost)
+            else:
+                self.function = self._solver_function(x_all, param, cost, g_all)
 
     def predict(self, x0: np.ndarray, u_plan: np.ndarray) -> np.ndarray:
         """States [p, v] for k = 0..N under ``u_plan`` (exact: the model is linear)."""
@@ -319,6 +353,30 @@ class NmpcProblem:
             variables.append(z[n])
         return ca.vertcat(*variables), param, cost, ca.vertcat(*cons)
 
+    def _condensed_qp(self, x_all: ca.SX, param: ca.SX, cost: ca.SX) -> CondensedQp:
+        """The condensed OCP as NumPy data, read off the CasADi transcription above.
+
+        The cost is quadratic in the decision vector and its gradient affine in the
+        parameters, so one evaluation at zero gives the Hessian, the gradient's parameter
+        Jacobian and its constant part exactly; the keep-out rows are evaluated from the same
+        prediction matrices as ``predict``.
+        """
+        lay = self.layout
+        n, d, nx = lay.horizon, lay.dim, lay.nx
+        grad = ca.gradient(cost, x_all)
+        parts = ca.Function('nmpc_cost_parts', [x_all, param],
+                            [ca.jacobian(grad, x_all), ca.jacobian(grad, param), grad])
+        hess, grad_p, grad_0 = (np.array(ca.densify(m)) for m in parts(
+            np.zeros(lay.n_var), np.zeros(lay.n_param)))
+        phi = self._phi.reshape(n + 1, nx, nx)[1:, :d, :]  # p_{k+1} from x0, (N, d, nx)
+        gamma = self._gamma.reshape(n + 1, nx, n * d)[1:, :d, :]  # ... from U, (N, d, N d)
+        pos_w = np.zeros((n, d, lay.n_var))
+        u_cols = (np.arange(n)[:, None] * lay.x_stride + lay.u_col + np.arange(d)).ravel()
+        pos_w[:, :, u_cols] = gamma
+        return CondensedQp(hessian=hess, grad_param=grad_p[:, :lay.p_ref].copy(),
+                           grad_const=grad_0.ravel(), pos_state=phi.copy(), pos_control=pos_w,
+                           slack_cols=np.arange(n) * lay.x_stride + lay.u_col + d)
+
     # --- CasADi solvers -------------------------------------------------------------------
 
     def _solver_function(self, x_all: ca.SX, param: ca.SX, cost: ca.SX,
@@ -357,6 +415,8 @@ class NmpcProblem:
                 'ng': [lay.n_obs] * n + [0],
                 'hpipm': {'mode': cfg.hpipm_mode, 'iter_max': 100},
                 'error_on_fail': False, 'print_problem': False}
+        if cfg.solver == 'sqp_daqp':  # converged SQP only (RTI: nmpc_controller.daqp_rti)
+            return 'daqp', {'error_on_fail': False}
         # dense (condensed) QP, positive definite Hessian, no ramping (qpOASES' MPC preset)
         return 'qpoases', {'printLevel': 'none', 'sparse': False, 'hessian_type': 'posdef',
                            'enableRamping': False, 'error_on_fail': False}

@@ -11,9 +11,11 @@
 6. takes the plan (clipped to the box), or falls back to the shifted previous plan while one
    is left, else to braking within the box, so that the command is always finite.
 
-The solver is called through a CasADi ``FunctionBuffer`` bound once to persistent numpy
+The CasADi solvers are called through a ``FunctionBuffer`` bound once to persistent numpy
 arrays: converting numpy arrays to CasADi matrices costs tens of microseconds per argument,
-more than the rest of the Python side of a step.
+more than the rest of the Python side of a step. ``sqp_daqp`` with RTI (the default) has no
+CasADi call at run time: steps 2-5 are the NumPy linearisation and DAQP solve of
+``nmpc_controller.daqp_rti`` on the same problem, warm started from the same shifted plan.
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ import time
 import numpy as np
 
 from debris_core.checks import all_finite, check_obstacles
+from nmpc_controller.daqp_rti import DaqpRti
 from nmpc_controller.ocp import NmpcConfig, NmpcProblem, quiet_stdout
 
 DUMMY_OFFSET_M = 1.0e3  # m, padded obstacle slots sit this far from the chaser, radius 0
@@ -69,31 +72,46 @@ class NmpcSolver:
         self.dim = problem.dim
         self.model = problem.model  # the prediction model (continuous), also for dead reckoning
         self.a_d, self.b_d = problem.a_d, problem.b_d
-        self._layout = problem.layout
-        function = problem.function
+        self._layout = lay = problem.layout
+        self._zero_u_ref = np.zeros((config.horizon, self.dim))
+        # obstacle slots of the OCP: centres (K, dim), inflated radii (K,)
+        self._slot_c = np.zeros((lay.n_obs, self.dim))
+        self._slot_r = np.zeros(lay.n_obs)
+        self._daqp: DaqpRti | None = None
+        self._io: dict[str, np.ndarray] = {}
+        if problem.condensed is not None:
+            self._daqp = DaqpRti(problem.condensed, lay.n_obs, self.config.a_max)
+            self._io['x'] = np.zeros(lay.n_var)  # the last good solution
+        else:
+            self._bind(problem.function)
+            for name, value in problem.bounds().items():
+                self._io[name][:] = value
+        stages = lay.stage_view(self._io['x'])  # views of the solution: commands, slacks
+        self._sol_u = stages[:, lay.u_col:lay.u_col + lay.dim]
+        self._sol_slack = stages[:, lay.u_col + lay.dim]
+        self.reset()
+
+    def _bind(self, function) -> None:
+        """Bind persistent numpy arrays once to the CasADi function's inputs and outputs."""
         with quiet_stdout():
-            # persistent numpy arrays bound once to the solver's inputs and outputs
             self._buf, self._eval = function.buffer()
         self._first_call = True
-        self._zero_u_ref = np.zeros((config.horizon, self.dim))
-        self._io: dict[str, np.ndarray] = {}
         for i, name in enumerate(function.name_in()):
             self._io[name] = np.zeros(function.nnz_in(i))
             self._buf.set_arg(i, memoryview(self._io[name]))
         for i, name in enumerate(function.name_out()):
             self._io[name] = np.zeros(function.nnz_out(i))
             self._buf.set_res(i, memoryview(self._io[name]))
-        for name, value in problem.bounds().items():
-            self._io[name][:] = value
-        self.reset()
 
     # --- public API -----------------------------------------------------------------------
 
     def reset(self) -> None:
         """Drop the warm start and the stored plan."""
-        self._warm = False  # io['x'], io['lam_x'], io['lam_g'] hold the last good solution
+        self._warm = False  # io['x'] (and io['lam_x'], io['lam_g']) hold the last good solution
         self._plan_prev: np.ndarray | None = None  # (N, dim) commands of the last good plan
         self._plan_age = 0  # control periods since the last good plan
+        if self._daqp is not None:
+            self._daqp.reset()
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
               ref_vel: np.ndarray, obstacle_centers: np.ndarray,
@@ -112,13 +130,16 @@ class NmpcSolver:
             x0, u_prev, ref_pos, ref_vel, obstacle_centers, obstacle_radii)
         u_ref = (self._zero_u_ref if u_ref is None
                  else _checked('u_ref', u_ref, (self.config.horizon, self.dim)))
-        guess_pos = self._warm_start(x0, u_prev)
-        chosen = nearest_obstacles(np.concatenate([guess_pos, ref_pos]), centers, radii,
-                                   self.config.max_obstacles)
-        obs_c, obs_r = self._set_parameters(x0, u_prev, ref_pos, ref_vel, u_ref,
-                                            centers[chosen], radii[chosen])
-        self._call()
-        ok, status, iterations = self._read_status()
+        if self._daqp is not None:
+            ok, status, iterations, chosen = self._step_daqp(
+                x0, u_prev, ref_pos, ref_vel, u_ref, centers, radii)
+        else:
+            guess_pos = self._warm_start(x0, u_prev)
+            chosen = nearest_obstacles(np.concatenate([guess_pos, ref_pos]), centers, radii,
+                                       self.config.max_obstacles)
+            self._set_parameters(x0, u_prev, ref_pos, ref_vel, u_ref, centers, radii, chosen)
+            self._call()
+            ok, status, iterations = self._read_status()
         self._warm = ok
         if ok:
             u_plan, max_slack = self._take_plan()
@@ -127,7 +148,7 @@ class NmpcSolver:
             u_plan, fallback = self._fallback(x0)
         x_plan = self.problem.predict(x0, u_plan)
         if not ok:
-            max_slack = _violation(x_plan[1:, :self.dim], obs_c, obs_r)
+            max_slack = _violation(x_plan[1:, :self.dim], self._slot_c, self._slot_r)
         return NmpcResult(
             u=u_plan[0].copy(), u_plan=u_plan, x_plan=x_plan, success=ok, status=status,
             fallback=fallback, solve_time_s=time.perf_counter() - t_start,
@@ -183,25 +204,60 @@ class NmpcSolver:
             guess[n * lay.x_stride + nx:] = guess_u[-1]
         return guess_x[1:, :d]
 
+    def _step_daqp(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
+                   ref_vel: np.ndarray, u_ref: np.ndarray, centers: np.ndarray,
+                   radii: np.ndarray) -> tuple[bool, str, int, np.ndarray]:
+        """Warm start, obstacle choice and the DAQP RTI step; ``(ok, status, iterations,
+        chosen)``, the solution in ``io['x']`` when ok."""
+        nw = self._layout.nw
+        sol = self._io['x']
+        if self._warm:  # the last good solution shifted by one stage, the last one repeated
+            guess = np.concatenate([sol[nw:], sol[-nw:]])
+        else:
+            guess = np.zeros_like(sol)
+        pos_guess = self._daqp.guess_positions(x0, guess)
+        if centers.shape[0] <= self.config.max_obstacles:  # every sphere has a slot
+            chosen = np.arange(centers.shape[0])
+        else:
+            chosen = nearest_obstacles(np.concatenate([pos_guess, ref_pos]), centers, radii,
+                                       self.config.max_obstacles)
+        self._fill_slots(x0, centers, radii, chosen)
+        cost_param = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel(),
+                                     u_ref.ravel()])
+        w = self._daqp.solve(cost_param, pos_guess, self._slot_c, self._slot_r)
+        if w is not None:
+            sol[:] = w
+        return w is not None, self._daqp.status, 1, chosen  # one SQP iteration (RTI)
+
     def _set_parameters(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
                         ref_vel: np.ndarray, u_ref: np.ndarray, centers: np.ndarray,
-                        radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Write the parameter vector; return its obstacle slots (centres, inflated radii).
-
-        ``centers`` and ``radii`` are the selected obstacles (at most K); the unused slots
-        hold dummies of radius 0 far away from the chaser.
-        """
+                        radii: np.ndarray, chosen: np.ndarray) -> None:
+        """Write the parameter vector of the CasADi function, its obstacle slots included."""
         lay = self._layout
         param = self._io['p']
         param[:lay.p_ref] = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel(),
                                             u_ref.ravel()])
+        self._fill_slots(x0, centers, radii, chosen)
         obs_c, obs_r = lay.obstacle_views(param)
-        obs_c[:] = x0[:lay.dim]
+        obs_c[:] = self._slot_c
+        obs_r[:] = self._slot_r
+
+    def _fill_slots(self, x0: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                    chosen: np.ndarray) -> None:
+        """The OCP's obstacle slots: the ``chosen`` spheres (at most K) with inflated radii,
+        the unused slots dummies of radius 0 far away from the chaser."""
+        obs_c, obs_r = self._slot_c, self._slot_r
+        if chosen.shape[0] == obs_r.shape[0]:  # every slot holds a sphere
+            np.take(centers, chosen, axis=0, out=obs_c)
+            np.take(radii, chosen, out=obs_r)
+            obs_r += self.config.keepout_margin
+            return
+        centers, radii = centers[chosen], radii[chosen]
+        obs_c[:] = x0[:self.dim]
         obs_c[:, 0] += DUMMY_OFFSET_M  # far-away dummies of radius 0 fill unused slots
         obs_r[:] = 0.0
         obs_c[:centers.shape[0]] = centers
         obs_r[:radii.shape[0]] = radii + self.config.keepout_margin
-        return obs_c, obs_r
 
     def _call(self) -> None:
         """Run the CasADi function on the bound arrays (zero-copy)."""
@@ -230,11 +286,9 @@ class NmpcSolver:
 
     def _take_plan(self) -> tuple[np.ndarray, float]:
         """The solved commands clipped to the box (kept for the fallback) and the max slack."""
-        cfg, lay = self.config, self._layout
-        stages = lay.stage_view(self._io['x'])
-        u_plan = np.minimum(np.maximum(stages[:, lay.u_col:lay.u_col + lay.dim], -cfg.a_max),
-                            cfg.a_max)
-        max_slack = max(float(stages[:, lay.u_col + lay.dim].max()), 0.0)
+        a_max = self.config.a_max
+        u_plan = np.minimum(np.maximum(self._sol_u, -a_max), a_max)
+        max_slack = max(float(self._sol_slack.max()), 0.0)
         self._plan_prev = u_plan
         self._plan_age = 0
         return u_plan, max_slack
