@@ -53,7 +53,9 @@ class DaqpRti:
         self._f_param = np.linalg.solve(r_upper.T, qp.grad_param)  # R^-T Q, (n_var, p_ref)
         self._f_const = np.linalg.solve(r_upper.T, qp.grad_const)  # R^-T c
         self._pos_state = qp.pos_state.reshape(n_steps * dim, -1)  # (N dim, 2 dim)
-        self._pos_w = qp.pos_control.reshape(n_steps * dim, n_var)  # (N dim, n_var)
+        # G padded with a zero row per stage, (N (dim + 1), n_var): G w0 lands in _offset
+        self._pos_w = np.concatenate([qp.pos_control, np.zeros((n_steps, 1, n_var))],
+                                     axis=1).reshape(n_steps * (dim + 1), n_var)
         # [G R^-1; (R^-1)_sigma] per stage, (N, dim + 1, n_var): one batched product with
         # [n_kj, 1] gives the keep-out rows n' G R^-1 + (R^-1)_sigma
         self._rows_y = np.concatenate([qp.pos_control @ r_inv, r_inv[qp.slack_cols][:, None]],
@@ -61,7 +63,9 @@ class DaqpRti:
         self._diff = np.zeros((n_steps, n_obs, dim))  # guess minus centre, m
         self._dist = np.zeros((n_steps, n_obs))  # m
         self._normal = np.ones((n_steps, n_obs, dim + 1))  # [n_kj, 1]
-        self._offset = np.zeros((n_steps, dim, 1))  # G w0: the guess's positions due to w, m
+        # [G w0; 0] per stage: the guess's positions due to w (m), padded for [n_kj, 1]
+        self._offset = np.zeros((n_steps, dim + 1, 1))
+        self._f = np.zeros(n_var)
         n_rows = n_var + n_steps * n_obs
         self._m = np.zeros((n_rows, n_var))  # constraint rows in y: box, then keep-out
         self._m[:n_var] = r_inv
@@ -85,14 +89,15 @@ class DaqpRti:
     def guess_positions(self, x0: np.ndarray, w_guess: np.ndarray) -> np.ndarray:
         """Positions of the guess at steps 1..N, (N, dim), m; keeps their part due to the
         commands for ``solve``."""
-        np.matmul(self._pos_w, w_guess, out=self._offset[:, :, 0].reshape(-1))
+        np.matmul(self._pos_w, w_guess, out=self._offset.reshape(-1))
         pos = (self._pos_state @ x0).reshape(self.n_steps, self.dim)
-        pos += self._offset[:, :, 0]
+        pos += self._offset[:, :self.dim, 0]
         return pos
 
     def solve(self, cost_param: np.ndarray, pos_guess: np.ndarray, centers: np.ndarray,
-              radii: np.ndarray) -> np.ndarray | None:
-        """The step's solution ``w`` (n_var,), or None when DAQP failed (``status`` says why).
+              radii: np.ndarray, out: np.ndarray) -> bool:
+        """Solve the step into ``out`` (n_var,); False when DAQP failed (``status`` says why,
+        ``out`` is then left as it was).
 
         ``cost_param`` is ``[x0, u_prev, vec(ref_pos), vec(ref_vel), vec(u_ref)]``;
         ``pos_guess`` comes from ``guess_positions`` (called just before, same guess);
@@ -108,10 +113,11 @@ class DaqpRti:
         np.matmul(normal, self._rows_y, out=self._m_keep)
         # A w >= A w0 - g(w0): the slack terms cancel, leaving n' G w0 - dist + r
         lower = self._lower_keep
-        np.matmul(normal[:, :, :dim], self._offset, out=lower[:, :, None])
+        np.matmul(normal, self._offset, out=lower[:, :, None])
         lower -= dist
         lower += radii
-        f = self._f_param @ cost_param
+        f = self._f
+        np.matmul(self._f_param, cost_param, out=f)
         f += self._f_const
         if self._model is None:
             model = daqp.Model()
@@ -121,7 +127,7 @@ class DaqpRti:
             flag, _ = model.setup(np.eye(self.n_var), f, self._m, self._upper, self._lower)
             if flag < 0:
                 self.status = f'DAQP setup failed ({flag})'
-                return None
+                return False
             self._model = model
         else:
             self._model.update(f=f, A=self._m, blower=self._lower)
@@ -130,5 +136,6 @@ class DaqpRti:
         self.status = f'RTI step: DAQP {DAQP_EXIT_TEXT.get(flag, f"exit flag {flag}")}'
         if flag not in DAQP_OPTIMAL or not all_finite(y):
             self._model = None  # a failed solve leaves no working set worth keeping
-            return None
-        return self._r_inv @ y
+            return False
+        np.matmul(self._r_inv, y, out=out)
+        return True

@@ -82,6 +82,7 @@ class NmpcSolver:
         if problem.condensed is not None:
             self._daqp = DaqpRti(problem.condensed, lay.n_obs, self.config.a_max)
             self._io['x'] = np.zeros(lay.n_var)  # the last good solution
+            self._io['x0'] = np.zeros(lay.n_var)  # the guess: it shifted
         else:
             self._bind(problem.function)
             for name, value in problem.bounds().items():
@@ -210,11 +211,12 @@ class NmpcSolver:
         """Warm start, obstacle choice and the DAQP RTI step; ``(ok, status, iterations,
         chosen)``, the solution in ``io['x']`` when ok."""
         nw = self._layout.nw
-        sol = self._io['x']
+        sol, guess = self._io['x'], self._io['x0']
         if self._warm:  # the last good solution shifted by one stage, the last one repeated
-            guess = np.concatenate([sol[nw:], sol[-nw:]])
+            guess[:-nw] = sol[nw:]
+            guess[-nw:] = sol[-nw:]
         else:
-            guess = np.zeros_like(sol)
+            guess[:] = 0.0
         pos_guess = self._daqp.guess_positions(x0, guess)
         if centers.shape[0] <= self.config.max_obstacles:  # every sphere has a slot
             chosen = np.arange(centers.shape[0])
@@ -224,10 +226,8 @@ class NmpcSolver:
         self._fill_slots(x0, centers, radii, chosen)
         cost_param = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel(),
                                      u_ref.ravel()])
-        w = self._daqp.solve(cost_param, pos_guess, self._slot_c, self._slot_r)
-        if w is not None:
-            sol[:] = w
-        return w is not None, self._daqp.status, 1, chosen  # one SQP iteration (RTI)
+        ok = self._daqp.solve(cost_param, pos_guess, self._slot_c, self._slot_r, out=sol)
+        return ok, self._daqp.status, 1, chosen  # one SQP iteration (RTI)
 
     def _set_parameters(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
                         ref_vel: np.ndarray, u_ref: np.ndarray, centers: np.ndarray,
@@ -343,7 +343,8 @@ def _violation(pos: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float
 
 
 def _checked(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    arr = value if type(value) is np.ndarray and value.dtype == np.float64 else np.asarray(
+        value, dtype=float)
     if arr.shape != shape:
         raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
     if not all_finite(arr):
