@@ -14,7 +14,7 @@ PARAMS ?= config/mission.yaml
 MISSION_ARGS ?=
 VIEW ?=
 
-.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit stress clean
+.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit bench-graph stress clean
 
 venv: $(STAMP)
 $(STAMP): requirements.txt
@@ -53,7 +53,7 @@ test-node: build
 test-system: build
 	$(ENV) python -m pytest -q test/system
 
-bench: bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit
+bench: bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit bench-graph
 
 bench-nmpc: build
 	$(ENV) python bench/nmpc_bench.py
@@ -67,6 +67,10 @@ bench-paper: build
 # headless missions on generated worlds of growing size (2D and 3D), new vs old planner
 bench-scale: build
 	$(ENV) python bench/scale_bench.py
+
+# lockstep throughput of the default mission: separate processes vs composed (one process)
+bench-graph: build
+	$(ENV) python bench/graph_bench.py
 
 # The LEO scenario on the Basilisk plant (CW and DI NMPC) and on the CW plant, side by side
 bench-orbit: build

@@ -32,6 +32,7 @@ setup(
     entry_points={
         'console_scripts': [
             'mission = debris_bringup.launcher:main',
+            'composed = debris_bringup.composed:main',
         ],
     },
 )

@@ -133,8 +133,8 @@ class _Subscribed:
 class RecorderNode(Node):
     """Records raw messages of the graph's topics into a :class:`~debris_bag.writer.BagWriter`."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
         self.output_dir = self.declare_parameter('output_dir', '').value
         self.topic_specs = self.declare_parameter('topics', DEFAULT_TOPICS).value
         self.latched = self.declare_parameter('latched_topics',

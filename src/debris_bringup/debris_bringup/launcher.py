@@ -36,6 +36,12 @@ resume at (the last ``/mission/status``), the recorder continues its bag (its co
 are kept), queue and NMPC pick up from the latched topics and the odometry; a restarted
 simulator refuses a mission under way (exit status 3, not restarted again: the mission ends
 with its one-line reason). The recorder runs in both modes.
+``--composed`` (simulator runs) starts the recorder and the graph's nodes in ONE process on one
+executor (``debris_bringup composed``, like a component container: the nodes' own classes with
+the arguments their processes would get; ``composed.yaml`` in the run folder lists them): the
+same lockstep flight, bit for bit, in less wall time (``make bench-graph``); the separate
+processes stay the default. ``--executor`` picks the executor (``single``, the default, or
+``multi``) of every node process or of the composed one.
 ``--view`` also starts the live view (``debris_viz live_view``: the run in Foxglove on
 ``ws://localhost:8765``, section ``live_view`` of the parameter file); without it nothing of
 the run depends on the live view or the Foxglove SDK.
@@ -77,18 +83,19 @@ from diagnostic_msgs.msg import DiagnosticArray
 from debris_analysis.recording import TopicNames
 from debris_bag.qos import message_times
 from debris_bag.repair import repair_bag, unfinished_bag
+from debris_bringup.composed import ComposedNode, DEFAULT_EXECUTOR, NODE_CLASSES, write_graph
 from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
 from debris_bringup.network import (describe, isolated_network, NETWORK_VARIABLES,
                                     process_network, with_network)
 from debris_bringup.params import (check_mode_params, check_namespace, describe_graph,
-                                   EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, load_params,
-                                   parse_remaps, RECORDER, SIMULATOR, topic_names, UserError,
-                                   VIEWER)
+                                   EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, load_params, NodeSpec,
+                                   NODE_ENV_VARS, parse_remaps, RECORDER, SIMULATOR,
+                                   topic_names, UserError, VIEWER)
 from debris_bringup.processes import Graph
 from debris_core import topics
 from debris_core.topics import STATE_COMPLETE, STATE_EXECUTING, STATE_PLANNING
-from debris_core.ros.runner import EXIT_REFUSED
+from debris_core.ros.runner import EXECUTOR_VARIABLE, EXECUTORS, EXIT_REFUSED
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
 from debris_core.config import ConfigError
@@ -99,6 +106,8 @@ PLANNER = 'apf_planner'  # the node whose restart needs the mission's progress (
 RESUMABLE_STATES = (STATE_PLANNING, STATE_EXECUTING)
 CLOCK_CHECK_S = 10.0  # s, wall: when to warn that /clock is missing (or present) in FC runs
 VIEW_ADDRESS = re.compile(r'live view on (ws://\S+)')  # the line the live view logs
+COMPOSED = ('debris_bringup', 'composed', 'composed')  # the --composed process
+COMPOSED_GRAPH = 'composed.yaml'  # its graph file, in the run folder
 
 
 class StatusMonitor(Node):
@@ -192,11 +201,18 @@ def run(args: argparse.Namespace) -> int:
     # simulator runs are isolated unless opened; flight-computer runs use the caller's network
     network = isolated_network() if simulator and not args.open_network else {}
     node_env = with_network(os.environ, network)
+    if args.executor and not args.composed:
+        node_env[EXECUTOR_VARIABLE] = args.executor
+    hosted: list[str] = []
+    if args.composed:
+        specs, hosted = composed_specs(specs, run_dir / COMPOSED_GRAPH,
+                                       args.executor or DEFAULT_EXECUTOR)
     commands_file = run_dir / 'commands.txt'
     commands_file.write_text(
         '# environment: ' + ' '.join(f'{k}={node_env.get(k, "")}' for k in NETWORK_VARIABLES)
         + '\n', encoding='utf-8')
     mode = 'simulator' if simulator else 'flight computer (no simulator)'
+    mode += ', composed' if args.composed else ''
     print(f'run folder: {run_dir} ({mode}, nodes on {args.clock} time, '
           f'{describe(node_env)})', flush=True)
 
@@ -207,6 +223,7 @@ def run(args: argparse.Namespace) -> int:
                                 topics.in_namespace(topics.CLOCK_TOPIC, namespace),
                                 topics.in_namespace(topics.RECORDER_STATUS_TOPIC, namespace))
         graph = Graph(logs, commands_file, env=node_env)
+        graph.host(COMPOSED[2], hosted)
         outcome = 'timeout'
         t0 = time.monotonic()
         try:
@@ -238,6 +255,21 @@ def run(args: argparse.Namespace) -> int:
     a_max = plant.get('a_max', controller.get('nmpc', {}).get('a_max'))
     return report(run_dir, bag_dir, graph, names, plot=not args.no_plot, a_max=a_max,
                   outcome=outcome)
+
+
+def composed_specs(specs: list[NodeSpec], graph_file: Path,
+                   executor: str) -> tuple[list[NodeSpec], list[str]]:
+    """``--composed``: the nodes of ``specs`` that the composed process can build go into
+    ``graph_file``, in their start order and with their own ROS arguments; return the
+    processes to start (the others, e.g. the live view, then the composed one) and the names
+    of the nodes it hosts."""
+    inner = [s for s in specs if (s.package, s.executable) in NODE_CLASSES]
+    write_graph(graph_file, [ComposedNode(s.package, s.executable, s.ros_arguments)
+                             for s in inner], executor)
+    outer = [s for s in specs if s not in inner]
+    composed = NodeSpec(*COMPOSED, ros_arguments=(), env=tuple(NODE_ENV_VARS.items()),
+                        arguments=('--graph', str(graph_file)))
+    return outer + [composed], [s.name for s in inner]
 
 
 def await_recorded_odometry(monitor: StatusMonitor, graph: Graph, odom_topic: str,
@@ -453,6 +485,13 @@ def main(argv: list[str] | None = None) -> int:
                              'discovery); flight-computer runs always do')
     parser.add_argument('--respawn', action='append', default=[], metavar='NODE',
                         help='restart this graph node if its process dies (repeatable)')
+    parser.add_argument('--composed', action='store_true',
+                        help='simulator runs: the recorder and every node of the graph in '
+                             'one process on one executor (debris_bringup composed; faster); '
+                             'default: one process per node')
+    parser.add_argument('--executor', choices=list(EXECUTORS), default=None,
+                        help='the executor of every node process or, with --composed, of '
+                             'the composed process (default single)')
     parser.add_argument('--view', action='store_true',
                         help='serve the run live to Foxglove (debris_viz live_view, default '
                              'ws://localhost:8765; section live_view of the parameter file)')
@@ -492,6 +531,10 @@ def resolve_mode(args: argparse.Namespace) -> str:
     """Fill in the mode-dependent defaults of ``args``; return an error message or ''."""
     if not args.timeout > 0:
         return '--timeout must be > 0'
+    if args.composed and args.no_sim:
+        return '--composed needs the simulator (the flight computer\'s graph is separate)'
+    if args.composed and args.respawn:
+        return '--respawn needs separate processes: not with --composed'
     if args.no_sim:
         if args.params is not None:
             return '--params is for simulator runs: give --fc-params with --no-sim'

@@ -242,6 +242,8 @@ class NodeSpec:
     """What follows ``--ros-args``: the parameter file and the remapping rules."""
     env: tuple[tuple[str, str], ...] = tuple(NODE_ENV_VARS.items())
     """Environment variables set for the process (one BLAS thread)."""
+    arguments: tuple[str, ...] = ()
+    """The executable's own arguments, before ``--ros-args`` (the composed process's)."""
 
 
 def describe_graph(world_file: Path, user: dict, params_file: Path, bag_dir: Path, *,

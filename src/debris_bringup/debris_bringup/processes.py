@@ -40,11 +40,12 @@ class Graph:
         self.commands: dict[str, list[str]] = {}
         self.env: dict[str, dict] = {}
         self.respawns: dict[str, int] = {}
+        self.hosts: dict[str, str] = {}  # node -> the process it runs in (composed), by name
 
     def start(self, spec: NodeSpec) -> None:
         """Start one node process as ``ros2 run`` would, with the spec's arguments."""
         self.commands[spec.name] = [str(executable(spec.package, spec.executable)),
-                                    '--ros-args', *spec.ros_arguments]
+                                    *spec.arguments, '--ros-args', *spec.ros_arguments]
         self.env[spec.name] = dict(os.environ, **dict(spec.env))
         if self.commands_file is not None:
             with open(self.commands_file, 'a', encoding='utf-8') as f:
@@ -71,8 +72,14 @@ class Graph:
         self.procs[name] = proc
         (self.logs / f'{name}.pid').write_text(f'{proc.pid}\n', encoding='utf-8')
 
+    def host(self, name: str, nodes: list[str]) -> None:
+        """The process ``name`` runs the ``nodes`` (the composed graph): a node's name then
+        stands for that process in :meth:`alive`, :meth:`stop` and :meth:`last_line`."""
+        self.hosts.update({node: name for node in nodes})
+
     def alive(self, name: str) -> bool:
-        """True while the named process runs."""
+        """True while the named process (or the process of the named node) runs."""
+        name = self.hosts.get(name, name)
         return name in self.procs and self.procs[name].poll() is None
 
     def dead(self) -> list[tuple[str, int]]:
@@ -81,6 +88,7 @@ class Graph:
 
     def stop(self, names: list[str]) -> None:
         """SIGINT the named processes, wait for them, SIGKILL any that hang."""
+        names = list(dict.fromkeys(self.hosts.get(n, n) for n in names))
         live = [self.procs[n] for n in names if n in self.procs and self.procs[n].poll() is None]
         for p in live:
             p.send_signal(signal.SIGINT)
@@ -94,5 +102,6 @@ class Graph:
 
     def last_line(self, name: str) -> str:
         """Return the last non-empty output line of a process (its error, if it failed)."""
-        lines = (self.logs / f'{name}.log').read_text(errors='replace').strip().splitlines()
+        log = self.logs / f'{self.hosts.get(name, name)}.log'
+        lines = log.read_text(errors='replace').strip().splitlines()
         return lines[-1] if lines else '(no output)'

@@ -34,12 +34,13 @@ import re
 import signal
 import sys
 import threading
-from typing import Callable
+from typing import Callable, Sequence
 
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -48,6 +49,15 @@ from debris_core.config import ConfigError
 from debris_core.yaml_input import load_yaml_file
 
 EXIT_CONFIG_ERROR = 2
+# The executors a process can spin on, by the name EXECUTOR_VARIABLE (or the caller) gives.
+# Not rclpy.experimental.EventsExecutor: in this rclpy (7.1.5) it refuses guard conditions,
+# which every node's work step and this module's stop use.
+EXECUTORS: dict[str, Callable[[], Executor]] = {
+    'single': SingleThreadedExecutor,  # what rclpy.spin uses
+    'multi': MultiThreadedExecutor,
+}
+EXECUTOR_VARIABLE = 'DEBRIS_EXECUTOR'
+DEFAULT_EXECUTOR = 'single'
 EXIT_REFUSED = 3  # NodeExit's default: the node refused to go on (a supervisor must not retry)
 USER_ERRORS = (ConfigError, ParameterException, InvalidParameterTypeException,
                InvalidParameterValueException)
@@ -153,15 +163,41 @@ def _pass() -> None:
     """The nudge's callback: nothing (waking the executor is the point)."""
 
 
-def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None,
-             on_exit: Callable[[Node], None] | None = None) -> int:
+NodeFactory = Callable[[], Node]
+OnExit = Callable[[Node], None]
+
+
+def run_node(factory: NodeFactory, name: str, args: list[str] | None = None,
+             on_exit: OnExit | None = None) -> int:
     """Initialise rclpy, build the node with ``factory`` and spin it until a signal.
 
     Returns the exit status: 0 after a signal, 2 for a user error at construction, a
     :class:`NodeExit`'s code when a callback ended the node.
     """
+    return run_nodes([(factory, on_exit)], name, args)
+
+
+def run_nodes(nodes: Sequence[tuple[NodeFactory, OnExit | None]], name: str,
+              args: list[str] | None = None, params_files: Sequence[str] = (),
+              executor: Callable[[], Executor] | None = None) -> int:
+    """:func:`run_node` for several nodes in one process, spun on one executor.
+
+    ``nodes`` are built in order (each ``on_exit`` runs after spinning, in the same order);
+    ``params_files`` are checked like the ``--params-file`` paths of ``args`` (nodes built
+    with their own arguments name theirs); ``executor`` makes the executor (default: the one
+    of :data:`EXECUTORS` the environment variable ``DEBRIS_EXECUTOR`` names, else
+    :data:`DEFAULT_EXECUTOR`). A user error in any constructor, or an unknown
+    ``DEBRIS_EXECUTOR``, is one line and exit status 2.
+    """
+    if executor is None:
+        kind = os.environ.get(EXECUTOR_VARIABLE) or DEFAULT_EXECUTOR
+        if kind not in EXECUTORS:
+            print(f'{name}: error: {EXECUTOR_VARIABLE}={kind!r}: must be one of '
+                  f'{", ".join(EXECUTORS)}', file=sys.stderr, flush=True)
+            return EXIT_CONFIG_ERROR
+        executor = EXECUTORS[kind]
     try:
-        for path in _params_files(sys.argv if args is None else args):
+        for path in [*_params_files(sys.argv if args is None else args), *params_files]:
             load_yaml_file(path, 'parameter file')  # one line for any byte stream
     except ConfigError as exc:
         print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
@@ -173,30 +209,42 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
     except _rclpy.RCLError as exc:  # the ROS arguments: e.g. a --params-file rcl cannot parse
         print(f'{name}: error: {_rcl_message(exc)}', file=sys.stderr, flush=True)
         return EXIT_CONFIG_ERROR
-    node = None
+    built: list[tuple[Node, OnExit | None]] = []
+    spinner = None
     code = 0
     try:
         try:
-            node = factory()
+            for factory, on_exit in nodes:
+                built.append((factory(), on_exit))
         except USER_ERRORS as exc:
             print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
-        wake = node.create_guard_condition(_raise_interrupt)
-        nudge = node.create_guard_condition(_pass)  # the pending Python handler then runs
+        except _rclpy.RCLError as exc:  # a node's own ROS arguments
+            print(f'{name}: error: {_rcl_message(exc)}', file=sys.stderr, flush=True)
+            return EXIT_CONFIG_ERROR
+        first = built[0][0]
+        wake = first.create_guard_condition(_raise_interrupt)
+        nudge = first.create_guard_condition(_pass)  # the pending Python handler then runs
+        spinner = executor()
+        for node, _ in built:
+            spinner.add_node(node)
         if stop.attach(wake.trigger, nudge.trigger):
-            rclpy.spin(node)
+            spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except NodeExit as exc:
         print(f'{name}: {exc}', file=sys.stderr, flush=True)
         code = exc.code
     finally:
-        if node is not None:
+        if spinner is not None:
+            spinner.shutdown()
+        for node, on_exit in built:
             if on_exit is not None:
                 try:
                     on_exit(node)
                 except (KeyboardInterrupt, ExternalShutdownException):
                     pass
+        for node, _ in built:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
