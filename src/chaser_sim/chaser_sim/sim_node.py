@@ -52,7 +52,10 @@ from debris_core.ros.runner import NodeExit, run_node
 from debris_core.units import NS_PER_S
 
 NODE_NAME = 'chaser_sim'
-POLL_PERIOD_S = 0.005  # s, wall: how often the lockstep watchdog looks at the time-out
+# s, wall: how often the lockstep watchdog looks at the time-outs (their resolution). Every
+# wake costs the executor's walk over the node's entities (1.3 ms of CPU measured on a loaded
+# 2-core machine): at 5 ms a quarter of a core went to polling beside the flight.
+POLL_PERIOD_S = 0.05
 STATUS_SETTLE_S = 0.2  # s, wall: after the status publishers matched, for a latched sample
 
 
