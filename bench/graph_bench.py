@@ -9,10 +9,9 @@ every run):
 * ``separate``: one process per node (the default of ``make mission``);
 * ``composed``: ``--composed``, the recorder and the nodes in one process on one
   SingleThreadedExecutor (``debris_bringup composed``);
-* ``composed_multi``: the same on a MultiThreadedExecutor (``--executor multi``);
 
-plus any ``--modes`` given as ``name=launcher options`` (e.g. ``'multi=--composed --executor
-multi'``). Measured from each run's bag (MCAP publish times: the writers' source timestamps,
+plus any ``--modes`` given as ``name=launcher options`` (e.g. ``'view=--composed --view'``).
+Measured from each run's bag (MCAP publish times: the writers' source timestamps,
 one clock on this machine), over the flight itself: from the last publication of the initial
 odometry (stamp 0; it is re-sent until the graph is up) to the odometry of the COMPLETE
 instant (``mission_time_s``):
@@ -65,8 +64,7 @@ from debris_eval.headless import flight_metrics, fly_mission, load_mission_param
 
 REPO = Path(__file__).resolve().parents[1]
 RESULT_PATH = REPO / 'bench' / 'results' / 'graph.json'
-MODES = {'separate': [], 'composed': ['--composed'],
-         'composed_multi': ['--composed', '--executor', 'multi']}
+MODES = {'separate': [], 'composed': ['--composed']}
 TIMEOUT_S = 600.0  # s, wall: one run's limit (the launcher's --timeout)
 
 
@@ -205,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--repeats', type=int, default=3, help='runs per mode (default 3)')
     parser.add_argument('--modes', nargs='*', default=[], metavar='NAME=OPTIONS',
                         help='more modes: a name and the launcher options, e.g. '
-                             '"multi=--composed --executor multi"')
+                             '"view=--composed --view"')
     parser.add_argument('--out', type=Path, default=RESULT_PATH)
     args = parser.parse_args(argv)
     if args.repeats < 1:

@@ -8,6 +8,7 @@ parameter or graph file is one line and exit status 2.
 """
 import json
 import os
+import re
 import signal
 import subprocess
 
@@ -64,9 +65,8 @@ def test_composed_mission_is_the_headless_flight_bit_for_bit(composed_run):
 
 def test_composed_run_is_one_process_holding_the_recorder_and_the_graph(composed_run):
     _, run = composed_run
-    nodes, executor = load_graph(str(run / 'composed.yaml'))
+    nodes = load_graph(str(run / 'composed.yaml'))
     assert [(n.package, n.executable) for n in nodes] == GRAPH_NODES
-    assert executor == 'single'
     commands = (run / 'commands.txt').read_text().splitlines()[1:]
     assert len(commands) == 1 and commands[0].startswith('composed: ')
     meta = yaml.safe_load((run / 'bag' / 'metadata.yaml').read_text())
@@ -168,13 +168,13 @@ def test_composed_bad_parameter_is_one_line_and_exit_2(tmp_path, ros_domain):
     ('nodes: [{package: debris_viz, executable: live_view}]', 'not a node of the graph'),
     ('nodes: [{package: chaser_sim, executable: sim_node, ros_arguments: 3}]',
      'ros_arguments: must be a list of strings'),
-    ('executor: fast\nnodes: [{package: chaser_sim, executable: sim_node}]',
-     'executor: must be one of'),
+    ('executor: multi\nnodes: [{package: chaser_sim, executable: sim_node}]',
+     'must map nodes (only) to a list'),
 ])
 def test_bad_graph_file_is_one_line_and_exit_2(text, words, tmp_path):
     graph = tmp_path / 'composed.yaml'
     graph.write_text(text)
-    with pytest.raises(ConfigError, match=words):
+    with pytest.raises(ConfigError, match=re.escape(words)):
         load_graph(str(graph))
     proc = subprocess.run([str(executable('debris_bringup', 'composed')), '--graph',
                            str(graph)], capture_output=True, text=True, timeout=DEADLINE_S * 4,

@@ -1,6 +1,6 @@
 """The mission graph in one process: every node on one executor, like a component container.
 
-``ros2 run debris_bringup composed [--graph FILE] [--executor KIND] --ros-args ...`` builds
+``ros2 run debris_bringup composed [--graph FILE] --ros-args ...`` builds
 the nodes of the graph from their own classes (the same constructors, parameter declarations
 and checks the separate executables run: nothing of their logic is here) and spins them
 together. Without ``--graph`` it builds the simulator graph (:data:`debris_bringup.params.GRAPH`:
@@ -9,17 +9,14 @@ of a container do. With ``--graph`` (what ``mission --composed`` writes: ``compo
 the run folder) it builds the listed nodes in order, each with its own ROS arguments exactly as
 its separate process would get them after ``--ros-args``::
 
-    executor: single            # optional: single (default) | multi
     nodes:
       - {package: debris_bag, executable: recorder, ros_arguments: [--params-file, p.yaml]}
       - {package: chaser_sim, executable: sim_node, ros_arguments: [--params-file, p.yaml]}
 
-Executors (:data:`debris_core.ros.runner.EXECUTORS`): ``single`` a
-:class:`~rclpy.executors.SingleThreadedExecutor` (what ``rclpy.spin`` uses), ``multi`` a
-:class:`~rclpy.executors.MultiThreadedExecutor` (each node's callbacks stay mutually exclusive:
-their default callback groups). Messages between the nodes still pass the middleware (rclpy
-has no intra-process transport), so the lockstep synchronisation, the QoS and the recording
-are those of the separate graph.
+The executor is a :class:`~rclpy.executors.SingleThreadedExecutor`, as in every node process
+(:func:`debris_core.ros.runner.run_nodes` says why not the others). Messages between the nodes
+still pass the middleware (rclpy has no intra-process transport), so the lockstep
+synchronisation, the QoS and the recording are those of the separate graph.
 
 Signals, user errors and exit statuses are :func:`debris_core.ros.runner.run_nodes`'s (as for
 one node): SIGINT/SIGTERM stop every node between two callbacks and the recorder finalizes its
@@ -30,14 +27,16 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 import importlib
+from pathlib import Path
 import sys
 from typing import Callable
 
 from rclpy.node import Node
+import yaml
 
 from debris_bringup.params import GRAPH
 from debris_core.config import ConfigError
-from debris_core.ros.runner import EXECUTORS, EXIT_CONFIG_ERROR, OnExit, run_nodes
+from debris_core.ros.runner import EXIT_CONFIG_ERROR, OnExit, run_nodes
 from debris_core.yaml_input import load_yaml_file
 
 NAME = 'composed'
@@ -50,8 +49,6 @@ NODE_CLASSES = {
     ('nmpc_controller', 'nmpc_node'): ('nmpc_controller.nmpc_node', 'NmpcNode', None),
     ('debris_bag', 'recorder'): ('debris_bag.recorder_node', 'RecorderNode', '_finish'),
 }
-
-DEFAULT_EXECUTOR = 'single'
 
 
 @dataclass(frozen=True)
@@ -80,23 +77,19 @@ class ComposedNode:
         return [value for flag, value in zip(args, args[1:]) if flag == '--params-file']
 
 
-def write_graph(path, nodes: list[ComposedNode], executor: str = DEFAULT_EXECUTOR) -> None:
+def write_graph(path: Path, nodes: list[ComposedNode]) -> None:
     """Write a ``--graph`` file (the launcher's ``composed.yaml``)."""
-    import yaml
-    path.write_text(yaml.safe_dump({'executor': executor, 'nodes': [
+    path.write_text(yaml.safe_dump({'nodes': [
         {'package': n.package, 'executable': n.executable,
          'ros_arguments': list(n.ros_arguments or ())} for n in nodes]}, sort_keys=False),
         encoding='utf-8')
 
 
-def load_graph(path: str) -> tuple[list[ComposedNode], str | None]:
+def load_graph(path: str) -> list[ComposedNode]:
     """Read a ``--graph`` file; ConfigError (one line) naming the field if it is wrong."""
     data = load_yaml_file(path, 'graph file')
-    if not isinstance(data, dict) or not set(data) <= {'executor', 'nodes'}:
-        raise ConfigError(f'{path}: must map executor and nodes')
-    executor = data.get('executor')
-    if executor is not None and executor not in EXECUTORS:
-        raise ConfigError(f'{path}: executor: must be one of {", ".join(EXECUTORS)}')
+    if not isinstance(data, dict) or set(data) != {'nodes'}:
+        raise ConfigError(f'{path}: must map nodes (only) to a list')
     entries = data.get('nodes')
     if not isinstance(entries, list) or not entries:
         raise ConfigError(f'{path}: nodes: must be a non-empty list')
@@ -114,7 +107,7 @@ def load_graph(path: str) -> tuple[list[ComposedNode], str | None]:
         if not isinstance(arguments, list) or not all(isinstance(a, str) for a in arguments):
             raise ConfigError(f'{where}: ros_arguments: must be a list of strings')
         nodes.append(ComposedNode(*key, tuple(arguments)))
-    return nodes, executor
+    return nodes
 
 
 def main(args: list[str] | None = None) -> int:
@@ -126,22 +119,16 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument('--graph', default=None,
                         help='the nodes and their ROS arguments (YAML; default: simulator, '
                              'queue, planner and NMPC, with the process\'s ROS arguments)')
-    parser.add_argument('--executor', choices=list(EXECUTORS), default=None,
-                        help=f'the executor (default: the graph file\'s, else '
-                             f'{DEFAULT_EXECUTOR})')
     options = parser.parse_args(own)
     nodes: list[ComposedNode] = [ComposedNode(package, exe) for package, exe, _ in GRAPH]
-    executor = None
     if options.graph is not None:
         try:
-            nodes, executor = load_graph(options.graph)
+            nodes = load_graph(options.graph)
         except ConfigError as exc:
             print(f'{NAME}: error: {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
-    kind = options.executor or executor or DEFAULT_EXECUTOR
     return run_nodes([n.factory() for n in nodes], NAME, argv[:1] + ros_args,
-                     params_files=[f for n in nodes for f in n.params_files()],
-                     executor=EXECUTORS[kind])
+                     params_files=[f for n in nodes for f in n.params_files()])
 
 
 if __name__ == '__main__':

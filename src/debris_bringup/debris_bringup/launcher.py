@@ -39,9 +39,8 @@ with its one-line reason). The recorder runs in both modes.
 ``--composed`` (simulator runs) starts the recorder and the graph's nodes in ONE process on one
 executor (``debris_bringup composed``, like a component container: the nodes' own classes with
 the arguments their processes would get; ``composed.yaml`` in the run folder lists them): the
-same lockstep flight, bit for bit, in less wall time (``make bench-graph``); the separate
-processes stay the default. ``--executor`` picks the executor (``single``, the default, or
-``multi``) of every node process or of the composed one.
+same lockstep flight, bit for bit, with less CPU (``make bench-graph``); the separate
+processes stay the default.
 ``--view`` also starts the live view (``debris_viz live_view``: the run in Foxglove on
 ``ws://localhost:8765``, section ``live_view`` of the parameter file); without it nothing of
 the run depends on the live view or the Foxglove SDK.
@@ -83,7 +82,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from debris_analysis.recording import TopicNames
 from debris_bag.qos import message_times
 from debris_bag.repair import repair_bag, unfinished_bag
-from debris_bringup.composed import ComposedNode, DEFAULT_EXECUTOR, NODE_CLASSES, write_graph
+from debris_bringup.composed import ComposedNode, NODE_CLASSES, write_graph
 from debris_bringup.config_files import (config_file, ConfigNotInstalledError, DEFAULT_WORLD,
                                          FLIGHT_COMPUTER_PARAMS, MISSION_PARAMS)
 from debris_bringup.network import (describe, isolated_network, NETWORK_VARIABLES,
@@ -95,7 +94,7 @@ from debris_bringup.params import (check_mode_params, check_namespace, describe_
 from debris_bringup.processes import Graph
 from debris_core import topics
 from debris_core.topics import STATE_COMPLETE, STATE_EXECUTING, STATE_PLANNING
-from debris_core.ros.runner import EXECUTOR_VARIABLE, EXECUTORS, EXIT_REFUSED
+from debris_core.ros.runner import EXIT_REFUSED
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
 from debris_core.config import ConfigError
@@ -201,12 +200,9 @@ def run(args: argparse.Namespace) -> int:
     # simulator runs are isolated unless opened; flight-computer runs use the caller's network
     network = isolated_network() if simulator and not args.open_network else {}
     node_env = with_network(os.environ, network)
-    if args.executor and not args.composed:
-        node_env[EXECUTOR_VARIABLE] = args.executor
     hosted: list[str] = []
     if args.composed:
-        specs, hosted = composed_specs(specs, run_dir / COMPOSED_GRAPH,
-                                       args.executor or DEFAULT_EXECUTOR)
+        specs, hosted = composed_specs(specs, run_dir / COMPOSED_GRAPH)
     commands_file = run_dir / 'commands.txt'
     commands_file.write_text(
         '# environment: ' + ' '.join(f'{k}={node_env.get(k, "")}' for k in NETWORK_VARIABLES)
@@ -257,15 +253,14 @@ def run(args: argparse.Namespace) -> int:
                   outcome=outcome)
 
 
-def composed_specs(specs: list[NodeSpec], graph_file: Path,
-                   executor: str) -> tuple[list[NodeSpec], list[str]]:
+def composed_specs(specs: list[NodeSpec], graph_file: Path) -> tuple[list[NodeSpec], list[str]]:
     """``--composed``: the nodes of ``specs`` that the composed process can build go into
     ``graph_file``, in their start order and with their own ROS arguments; return the
     processes to start (the others, e.g. the live view, then the composed one) and the names
     of the nodes it hosts."""
     inner = [s for s in specs if (s.package, s.executable) in NODE_CLASSES]
     write_graph(graph_file, [ComposedNode(s.package, s.executable, s.ros_arguments)
-                             for s in inner], executor)
+                             for s in inner])
     outer = [s for s in specs if s not in inner]
     composed = NodeSpec(*COMPOSED, ros_arguments=(), env=tuple(NODE_ENV_VARS.items()),
                         arguments=('--graph', str(graph_file)))
@@ -487,11 +482,8 @@ def main(argv: list[str] | None = None) -> int:
                         help='restart this graph node if its process dies (repeatable)')
     parser.add_argument('--composed', action='store_true',
                         help='simulator runs: the recorder and every node of the graph in '
-                             'one process on one executor (debris_bringup composed; faster); '
+                             'one process on one executor (debris_bringup composed); '
                              'default: one process per node')
-    parser.add_argument('--executor', choices=list(EXECUTORS), default=None,
-                        help='the executor of every node process or, with --composed, of '
-                             'the composed process (default single)')
     parser.add_argument('--view', action='store_true',
                         help='serve the run live to Foxglove (debris_viz live_view, default '
                              'ws://localhost:8765; section live_view of the parameter file)')

@@ -39,8 +39,7 @@ from typing import Callable, Sequence
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
-from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
-                             SingleThreadedExecutor)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -49,15 +48,6 @@ from debris_core.config import ConfigError
 from debris_core.yaml_input import load_yaml_file
 
 EXIT_CONFIG_ERROR = 2
-# The executors a process can spin on, by the name EXECUTOR_VARIABLE (or the caller) gives.
-# Not rclpy.experimental.EventsExecutor: in this rclpy (7.1.5) it refuses guard conditions,
-# which every node's work step and this module's stop use.
-EXECUTORS: dict[str, Callable[[], Executor]] = {
-    'single': SingleThreadedExecutor,  # what rclpy.spin uses
-    'multi': MultiThreadedExecutor,
-}
-EXECUTOR_VARIABLE = 'DEBRIS_EXECUTOR'
-DEFAULT_EXECUTOR = 'single'
 EXIT_REFUSED = 3  # NodeExit's default: the node refused to go on (a supervisor must not retry)
 USER_ERRORS = (ConfigError, ParameterException, InvalidParameterTypeException,
                InvalidParameterValueException)
@@ -178,24 +168,19 @@ def run_node(factory: NodeFactory, name: str, args: list[str] | None = None,
 
 
 def run_nodes(nodes: Sequence[tuple[NodeFactory, OnExit | None]], name: str,
-              args: list[str] | None = None, params_files: Sequence[str] = (),
-              executor: Callable[[], Executor] | None = None) -> int:
+              args: list[str] | None = None, params_files: Sequence[str] = ()) -> int:
     """:func:`run_node` for several nodes in one process, spun on one executor.
 
     ``nodes`` are built in order (each ``on_exit`` runs after spinning, in the same order);
     ``params_files`` are checked like the ``--params-file`` paths of ``args`` (nodes built
-    with their own arguments name theirs); ``executor`` makes the executor (default: the one
-    of :data:`EXECUTORS` the environment variable ``DEBRIS_EXECUTOR`` names, else
-    :data:`DEFAULT_EXECUTOR`). A user error in any constructor, or an unknown
-    ``DEBRIS_EXECUTOR``, is one line and exit status 2.
+    with their own arguments name theirs). A user error in any constructor is one line and
+    exit status 2. The executor is a :class:`~rclpy.executors.SingleThreadedExecutor` (what
+    ``rclpy.spin`` uses). Not rclpy's ``MultiThreadedExecutor``: with it the composed graph
+    stalled for whole lockstep time-outs (a work trigger not picked up until the next wake),
+    which breaks the lockstep's repeatability; not ``rclpy.experimental.EventsExecutor``: in
+    this rclpy (7.1.5) it refuses guard conditions, which every node's work step and this
+    module's stop use.
     """
-    if executor is None:
-        kind = os.environ.get(EXECUTOR_VARIABLE) or DEFAULT_EXECUTOR
-        if kind not in EXECUTORS:
-            print(f'{name}: error: {EXECUTOR_VARIABLE}={kind!r}: must be one of '
-                  f'{", ".join(EXECUTORS)}', file=sys.stderr, flush=True)
-            return EXIT_CONFIG_ERROR
-        executor = EXECUTORS[kind]
     try:
         for path in [*_params_files(sys.argv if args is None else args), *params_files]:
             load_yaml_file(path, 'parameter file')  # one line for any byte stream
@@ -225,7 +210,7 @@ def run_nodes(nodes: Sequence[tuple[NodeFactory, OnExit | None]], name: str,
         first = built[0][0]
         wake = first.create_guard_condition(_raise_interrupt)
         nudge = first.create_guard_condition(_pass)  # the pending Python handler then runs
-        spinner = executor()
+        spinner = SingleThreadedExecutor()
         for node, _ in built:
             spinner.add_node(node)
         if stop.attach(wake.trigger, nudge.trigger):
