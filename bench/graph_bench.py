@@ -61,6 +61,7 @@ from debris_bringup.config_files import config_file  # noqa: E402
 from debris_core import topics  # noqa: E402
 from debris_core.world import load_world  # noqa: E402
 from debris_eval.headless import flight_metrics, fly_mission, load_mission_params  # noqa: E402
+from machine import cpu_model  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 RESULT_PATH = REPO / 'bench' / 'results' / 'graph.json'
@@ -70,14 +71,8 @@ TIMEOUT_S = 600.0  # s, wall: one run's limit (the launcher's --timeout)
 
 def machine_info() -> dict:
     """CPU, cores, load, versions, date."""
-    cpu = platform.processor() or 'unknown'
-    try:
-        with open('/proc/cpuinfo', encoding='utf-8') as handle:
-            cpu = next((line.split(':', 1)[1].strip() for line in handle
-                        if line.startswith('model name')), cpu)
-    except OSError:
-        pass
     import rclpy
+    cpu = cpu_model()
     return {'cpu_model': cpu, 'cores': os.cpu_count(), 'python': platform.python_version(),
             'rclpy': getattr(rclpy, '__version__', None) or _version('rclpy'),
             'rmw': os.environ.get('RMW_IMPLEMENTATION', 'default'),

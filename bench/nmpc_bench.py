@@ -36,6 +36,7 @@ from debris_core.dynamics import DiscreteModel, make_model, saturate  # noqa: E4
 from nmpc_controller.ocp import NmpcConfig  # noqa: E402
 from nmpc_controller.reference import PathReference  # noqa: E402
 from nmpc_controller.solver import NmpcSolver  # noqa: E402
+from machine import cpu_model  # noqa: E402
 
 SEED = 20240613
 STEPS = 400  # control periods (>= 300 required), 0.1 s each
@@ -213,15 +214,7 @@ class Run:
 
 def machine_info(do_mpc_version: str) -> dict:
     """CPU, cores, interpreter and library versions, date."""
-    cpu = platform.processor() or 'unknown'
-    try:
-        with open('/proc/cpuinfo', encoding='utf-8') as handle:
-            for line in handle:
-                if line.startswith('model name'):
-                    cpu = line.split(':', 1)[1].strip()
-                    break
-    except OSError:
-        pass
+    cpu = cpu_model()
     return {'cpu_model': cpu, 'cores': os.cpu_count(), 'python': platform.python_version(),
             'casadi_version': ca.__version__, 'numpy_version': np.__version__,
             'do_mpc_version': do_mpc_version, 'platform': platform.platform(),

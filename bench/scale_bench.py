@@ -53,6 +53,7 @@ from debris_core.supervisor import LegPlan  # noqa: E402
 from debris_eval.headless import (flight_metrics, fly_mission, load_mission_params,  # noqa: E402
                                   mission_order)
 from debris_queue.ordering import tour_length  # noqa: E402
+from machine import cpu_model  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 RESULT_PATH = REPO / 'bench' / 'results' / 'scale.json'
@@ -272,13 +273,7 @@ def loglog_slope(x, y) -> float | None:
 
 def machine_info() -> dict:
     """CPU, cores, load, versions, date."""
-    cpu = platform.processor() or 'unknown'
-    try:
-        with open('/proc/cpuinfo', encoding='utf-8') as handle:
-            cpu = next((line.split(':', 1)[1].strip() for line in handle
-                        if line.startswith('model name')), cpu)
-    except OSError:
-        pass
+    cpu = cpu_model()
     return {'cpu_model': cpu, 'cores': os.cpu_count(), 'python': platform.python_version(),
             'numpy_version': np.__version__, 'scipy_version': scipy.__version__,
             'platform': platform.platform(),

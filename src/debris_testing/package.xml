@@ -12,6 +12,10 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>debris_analysis</exec_depend>
+  <exec_depend>debris_bringup</exec_depend>
+  <exec_depend>debris_eval</exec_depend>
   <exec_depend>debris_core</exec_depend>
   <exec_depend>debris_bag</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -9,27 +9,20 @@ parameter or graph file is one line and exit status 2.
 import json
 import os
 import re
-import signal
 import subprocess
 
-import numpy as np
 import pytest
-import rclpy
-from rcl_interfaces.srv import ListParameters
 import yaml
 
-from debris_analysis.recording import load_recording
 from debris_bringup.composed import load_graph
 from debris_bringup.config_files import config_file
 from debris_bringup.launcher import main as mission_main
 from debris_bringup.processes import executable
 from debris_core.config import ConfigError
 from debris_core.world import load_world
-from debris_eval.headless import flight_metrics, fly_mission, load_mission_params
-from debris_testing.fixtures import DEADLINE_S, wait_for
+from debris_testing.fixtures import DEADLINE_S, signal_once_spinning
+from debris_testing.flights import assert_default_mission_is_headless
 
-COMPARED = ('success', 'targets_visited', 'targets_total', 'collisions', 'legs_planned',
-            'returned_to_dock')
 EXIT_DEADLINE_S = 20.0  # s, wall: a generous bound on the stop (bag finalized), not a timing
 GRAPH_NODES = [('debris_bag', 'recorder'), ('chaser_sim', 'sim_node'),
                ('debris_queue', 'queue_node'), ('apf_planner', 'planner_node'),
@@ -49,18 +42,7 @@ def test_composed_mission_is_the_headless_flight_bit_for_bit(composed_run):
     graph = json.loads((run / 'metrics.json').read_text())
     assert code == 0, graph
     assert graph['success'] is True and not graph['recording_problems']
-    params = load_mission_params(config_file('mission.yaml'))
-    flight = fly_mission(load_world(config_file('default_world.yaml')), params)
-    headless = flight_metrics(flight, params.planner.capture_radius_m)
-    for key in COMPARED:
-        assert headless[key] == graph[key], key
-    assert headless['mission_time_s'] == pytest.approx(graph['mission_time_s'], abs=1e-9)
-    rec = load_recording(run / 'bag')
-    n = len(flight.t)
-    assert n > 100
-    np.testing.assert_array_equal(rec.odom_p[:n, :2], flight.x[:, :2])
-    np.testing.assert_array_equal(rec.cmd_a[:n - 1, :2], flight.cmd_u)
-    assert headless['delta_v_mps'] == pytest.approx(graph['delta_v_mps'], rel=1e-12)
+    assert_default_mission_is_headless(run)
 
 
 def test_composed_run_is_one_process_holding_the_recorder_and_the_graph(composed_run):
@@ -115,39 +97,13 @@ def start(graph, tmp_path, domain: int) -> tuple:
     return proc, log
 
 
-def answers(probe, name: str, proc: subprocess.Popen) -> bool:
-    """True once the node ``name`` answers ``list_parameters`` (the executor spins)."""
-    if proc.poll() is not None:
-        return True
-    client = probe.create_client(ListParameters, f'/{name}/list_parameters')
-    try:
-        if not client.wait_for_service(timeout_sec=0.5):
-            return False
-        future = client.call_async(ListParameters.Request())
-        rclpy.spin_until_future_complete(probe, future, timeout_sec=2.0)
-        return future.done() and future.result() is not None
-    finally:
-        probe.destroy_client(client)
-
-
 @pytest.mark.parametrize('signame', ['SIGINT', 'SIGTERM'])
 def test_composed_process_stops_on_signal_and_finalizes_the_bag(signame, tmp_path, ros_domain):
     graph, _ = write_graph_run(tmp_path)
     proc, log = start(graph, tmp_path, ros_domain)
-    probe = rclpy.create_node('composed_probe')
-    try:
-        for name in ('recorder', 'chaser_sim', 'debris_queue', 'apf_planner',
-                     'nmpc_controller'):
-            wait_for(lambda n=name: answers(probe, n, proc), f'{name} to spin', DEADLINE_S)
-        assert proc.poll() is None, log.read_text()
-        proc.send_signal(getattr(signal, signame))
-        code = proc.wait(timeout=EXIT_DEADLINE_S)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        probe.destroy_node()
-    output = log.read_text()
+    code, output = signal_once_spinning(
+        proc, ['recorder', 'chaser_sim', 'debris_queue', 'apf_planner', 'nmpc_controller'],
+        signame, log, EXIT_DEADLINE_S)
     assert code == 0, output
     assert 'Traceback' not in output
     assert (tmp_path / 'bag' / 'metadata.yaml').exists(), output

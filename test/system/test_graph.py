@@ -14,17 +14,13 @@ import pytest
 import yaml
 
 from debris_analysis.metrics import held_delta_v
-from debris_analysis.recording import load_recording
 from debris_bringup.config_files import config_file
 from debris_bringup.launcher import main as mission_main
 from debris_bringup.processes import executable
 from debris_core.world import load_world
-from debris_eval.headless import flight_metrics, fly_mission, load_mission_params
 from debris_testing.bags import transforms
+from debris_testing.flights import assert_default_mission_is_headless
 from debris_testing.worlds import SMALL_3D_WORLD, SMALL_WORLD, write_world
-
-COMPARED = ('success', 'targets_visited', 'targets_total', 'collisions', 'legs_planned',
-            'returned_to_dock')
 
 
 def fly(world: Path, run_dir: Path, params: Path | None = None, timeout_s: float = 300.0) -> int:
@@ -128,20 +124,8 @@ def test_lockstep_is_deterministic(two_runs):
 
 def test_headless_and_graph_fly_the_default_world_bit_for_bit(two_runs):
     _, runs = two_runs
-    graph = json.loads((runs[0] / 'metrics.json').read_text())
-    params = load_mission_params(config_file('mission.yaml'))
-    flight = fly_mission(load_world(config_file('default_world.yaml')), params)
-    headless = flight_metrics(flight, params.planner.capture_radius_m)
-    for key in COMPARED:
-        assert headless[key] == graph[key], key
-    assert headless['mission_time_s'] == pytest.approx(graph['mission_time_s'], abs=1e-9)
-    # same samples and commands up to COMPLETE (odometry and commands pass DDS as float64)
-    rec = load_recording(runs[0] / 'bag')
-    n = len(flight.t)
-    np.testing.assert_array_equal(rec.odom_p[:n, :2], flight.x[:, :2])
-    np.testing.assert_array_equal(rec.cmd_a[:n - 1, :2], flight.cmd_u)
+    graph, headless, _, rec = assert_default_mission_is_headless(runs[0])
     # both measure the flight up to COMPLETE with metrics_from_recording
-    assert headless['delta_v_mps'] == pytest.approx(graph['delta_v_mps'], rel=1e-12)
     assert headless['path_length_m'] == pytest.approx(graph['path_length_m'], rel=1e-12)
     for key, value in graph['paper'].items():
         assert headless['paper'][key] == pytest.approx(value, rel=1e-12), key

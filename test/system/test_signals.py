@@ -12,18 +12,15 @@ thread pool, which takes the signal), left idle (it answers a parameter service:
 with nothing to do) and sent SIGINT or SIGTERM: it exits 0 within a generous deadline.
 """
 import os
-import signal
 import subprocess
 import sys
 import textwrap
 
 import pytest
-import rclpy
-from rcl_interfaces.srv import ListParameters
 import yaml
 
 from debris_bringup.processes import executable
-from debris_testing.fixtures import DEADLINE_S, wait_for
+from debris_testing.fixtures import DEADLINE_S, signal_once_spinning
 from debris_testing.worlds import SMALL_WORLD, write_world
 
 EXIT_DEADLINE_S = 10.0  # s, wall: a generous bound on the stop, not a timing measurement
@@ -78,21 +75,6 @@ def node_params(name: str, tmp_path) -> dict:
     return {}
 
 
-def spinning(probe, name: str, proc: subprocess.Popen) -> bool:
-    """True once the node answers ``list_parameters``: its executor spins, idle."""
-    if proc.poll() is not None:
-        return True
-    client = probe.create_client(ListParameters, f'/{name}/list_parameters')
-    try:
-        if not client.wait_for_service(timeout_sec=0.5):
-            return False
-        future = client.call_async(ListParameters.Request())
-        rclpy.spin_until_future_complete(probe, future, timeout_sec=2.0)
-        return future.done() and future.result() is not None
-    finally:
-        probe.destroy_client(client)
-
-
 @pytest.mark.parametrize('signame', ['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('package,exe,name', NODES, ids=[n for _, _, n in NODES])
 def test_idle_node_started_without_the_launcher_environment_stops_on_signal(
@@ -106,17 +88,6 @@ def test_idle_node_started_without_the_launcher_environment_stops_on_signal(
         proc = subprocess.Popen([str(executable(package, exe)), '--ros-args', '--params-file',
                                  str(params)], stdout=out, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, env=env)
-    probe = rclpy.create_node('signal_probe')
-    try:
-        wait_for(lambda: spinning(probe, name, proc), f'{name} to spin', DEADLINE_S)
-        assert proc.poll() is None, log.read_text()
-        proc.send_signal(getattr(signal, signame))
-        code = proc.wait(timeout=EXIT_DEADLINE_S)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        probe.destroy_node()
-    output = log.read_text()
+    code, output = signal_once_spinning(proc, [name], signame, log, EXIT_DEADLINE_S)
     assert code == 0, output
     assert 'Traceback' not in output
