@@ -310,6 +310,8 @@ class NmpcNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         if now_ns - self.odom_received_ns < self.params.odom_timeout_s * NS_PER_S:
             return
+        if not self._consumers_ready():
+            return  # the same start gate as the control step: no brake command gets lost
         if self.controller.stale_state is None:
             self.get_logger().error(f'odometry stale for more than {self.params.odom_timeout_s} '
                                     f's: braking on dead reckoning')
