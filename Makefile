@@ -83,7 +83,8 @@ SEED ?= 1
 EXECUTOR ?= process
 TARGETS ?= 4
 OBSTACLES ?= 6
-CAMPAIGN ?= campaign# the result files: bench/results/$(CAMPAIGN).json, $(CAMPAIGN)_worlds.json
+# CAMPAIGN names the result files: bench/results/$(CAMPAIGN).json, $(CAMPAIGN)_worlds.json
+CAMPAIGN ?= campaign
 bench-campaign: build
 	$(ENV) python bench/campaign_bench.py --worlds $(WORLDS) --seed $(SEED) --executor $(EXECUTOR) \
 		--targets $(TARGETS) --obstacles $(OBSTACLES) --out bench/results/$(CAMPAIGN).json \

@@ -128,9 +128,9 @@ class SimNode(Node):
         """True once no latched status of a mission under way can still arrive (module doc)."""
         writers = self.count_publishers(relative(topics.MISSION_STATUS_TOPIC))
         if writers == 0:
-            # no planner: nothing under way; but a planner node already in the graph whose
+            # no planner, nothing under way; but a planner node already in the graph whose
             # status publisher is not discovered yet may still hold one (a restart's race)
-            planner = ('apf_planner', self.get_namespace())  # the status's publisher
+            planner = (topics.PRODUCERS[topics.MISSION_STATUS_TOPIC], self.get_namespace())
             return planner not in self.get_node_names_and_namespaces()
         if self.status_sub.get_publisher_count() < writers:
             self.status_matched_at = None

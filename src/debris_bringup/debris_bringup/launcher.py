@@ -89,7 +89,7 @@ from debris_bringup.network import (describe, isolated_network, NETWORK_VARIABLE
                                     process_network, with_network)
 from debris_bringup.params import (check_mode_params, check_namespace, describe_graph,
                                    EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, load_params, NodeSpec,
-                                   NODE_ENV_VARS, parse_remaps, RECORDER, SIMULATOR,
+                                   parse_remaps, RECORDER, SIMULATOR,
                                    topic_names, UserError, VIEWER)
 from debris_bringup.processes import Graph
 from debris_core import topics
@@ -262,8 +262,7 @@ def composed_specs(specs: list[NodeSpec], graph_file: Path) -> tuple[list[NodeSp
     write_graph(graph_file, [ComposedNode(s.package, s.executable, s.ros_arguments)
                              for s in inner])
     outer = [s for s in specs if s not in inner]
-    composed = NodeSpec(*COMPOSED, ros_arguments=(), env=tuple(NODE_ENV_VARS.items()),
-                        arguments=('--graph', str(graph_file)))
+    composed = NodeSpec(*COMPOSED, ros_arguments=(), arguments=('--graph', str(graph_file)))
     return outer + [composed], [s.name for s in inner]
 
 

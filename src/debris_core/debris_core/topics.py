@@ -65,6 +65,12 @@ CONSUMERS = {
     CLOCK_TOPIC: (),
 }
 
+# The node that publishes a stream whose absence means something (node name, relative to the
+# namespace): no publisher of /mission/status and no planner node means no mission under way.
+PRODUCERS = {
+    MISSION_STATUS_TOPIC: 'apf_planner',
+}
+
 # The topics published transient_local (debris_core.ros.contract.LATCHED_QOS): a late
 # subscriber (a restarted node, the recorder) gets the last message.
 LATCHED_TOPICS = (TARGETS_TOPIC, OBSTACLES_TOPIC, PATH_TOPIC, MISSION_STATUS_TOPIC,

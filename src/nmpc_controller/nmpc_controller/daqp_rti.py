@@ -31,9 +31,10 @@ from nmpc_controller.ocp import CondensedQp, DISTANCE_EPS_M2
 DAQP_INF = 1.0e30  # DAQP's "no bound" (its internal infinity)
 DAQP_PRIMAL_TOL = 1.0e-9  # constraint violation DAQP accepts (its default 1e-6: m, m/s^2)
 DAQP_OPTIMAL = (1, 2)  # exit flags: optimal, soft optimal
-DAQP_EXIT_TEXT = {1: 'optimal', 2: 'soft optimal', -1: 'infeasible', -2: 'cycling',
-                  -3: 'unbounded', -4: 'iteration limit', -5: 'non-convex',
-                  -6: 'overdetermined initial active set'}
+DAQP_STATUS = {flag: f'RTI step: DAQP {text}' for flag, text in (  # exit flag -> status
+    (1, 'optimal'), (2, 'soft optimal'), (-1, 'infeasible'), (-2, 'cycling'),
+    (-3, 'unbounded'), (-4, 'iteration limit'), (-5, 'non-convex'),
+    (-6, 'overdetermined initial active set'))}
 
 
 class DaqpRti:
@@ -41,7 +42,7 @@ class DaqpRti:
 
     def __init__(self, qp: CondensedQp, n_obs: int, a_max: float) -> None:
         n_steps, dim, n_var = qp.pos_control.shape
-        self.n_steps, self.dim, self.n_obs, self.n_var = n_steps, dim, n_obs, n_var
+        self.n_steps, self.dim, self.n_var = n_steps, dim, n_var
         try:
             r_upper = np.linalg.cholesky(qp.hessian).T  # H = R' R, R upper triangular
         except np.linalg.LinAlgError:
@@ -79,7 +80,6 @@ class DaqpRti:
         stages_l[:, dim] = 0.0  # slack >= 0
         self._lower_keep = self._lower[n_var:].reshape(n_steps, n_obs)
         self._model: daqp.Model | None = None
-        self.qp_iterations = 0  # DAQP's active-set iterations in the last solve
         self.status = ''  # the last solve's outcome
 
     def reset(self) -> None:
@@ -131,9 +131,8 @@ class DaqpRti:
             self._model = model
         else:
             self._model.update(f=f, A=self._m, blower=self._lower)
-        y, _, flag, info = self._model.solve()
-        self.qp_iterations = int(info['iterations'])
-        self.status = f'RTI step: DAQP {DAQP_EXIT_TEXT.get(flag, f"exit flag {flag}")}'
+        y, _, flag, _ = self._model.solve()
+        self.status = DAQP_STATUS.get(flag) or f'RTI step: DAQP exit flag {flag}'
         if flag not in DAQP_OPTIMAL or not all_finite(y):
             self._model = None  # a failed solve leaves no working set worth keeping
             return False

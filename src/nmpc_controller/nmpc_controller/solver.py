@@ -82,7 +82,7 @@ class NmpcSolver:
         if problem.condensed is not None:
             self._daqp = DaqpRti(problem.condensed, lay.n_obs, self.config.a_max)
             self._io['x'] = np.zeros(lay.n_var)  # the last good solution
-            self._io['x0'] = np.zeros(lay.n_var)  # the guess: it shifted
+            self._io['x0'] = np.zeros(lay.n_var)  # the guess: the last one shifted
         else:
             self._bind(problem.function)
             for name, value in problem.bounds().items():
@@ -135,9 +135,7 @@ class NmpcSolver:
             ok, status, iterations, chosen = self._step_daqp(
                 x0, u_prev, ref_pos, ref_vel, u_ref, centers, radii)
         else:
-            guess_pos = self._warm_start(x0, u_prev)
-            chosen = nearest_obstacles(np.concatenate([guess_pos, ref_pos]), centers, radii,
-                                       self.config.max_obstacles)
+            chosen = self._choose(self._warm_start(x0, u_prev), ref_pos, centers, radii)
             self._set_parameters(x0, u_prev, ref_pos, ref_vel, u_ref, centers, radii, chosen)
             self._call()
             ok, status, iterations = self._read_status()
@@ -218,16 +216,21 @@ class NmpcSolver:
         else:
             guess[:] = 0.0
         pos_guess = self._daqp.guess_positions(x0, guess)
-        if centers.shape[0] <= self.config.max_obstacles:  # every sphere has a slot
-            chosen = np.arange(centers.shape[0])
-        else:
-            chosen = nearest_obstacles(np.concatenate([pos_guess, ref_pos]), centers, radii,
-                                       self.config.max_obstacles)
+        chosen = self._choose(pos_guess, ref_pos, centers, radii)
         self._fill_slots(x0, centers, radii, chosen)
         cost_param = np.concatenate([x0, u_prev, ref_pos.ravel(), ref_vel.ravel(),
                                      u_ref.ravel()])
         ok = self._daqp.solve(cost_param, pos_guess, self._slot_c, self._slot_r, out=sol)
         return ok, self._daqp.status, 1, chosen  # one SQP iteration (RTI)
+
+    def _choose(self, guess_pos: np.ndarray, ref_pos: np.ndarray, centers: np.ndarray,
+                radii: np.ndarray) -> np.ndarray:
+        """Indices of the spheres that get the OCP's slots: all of them while they fit, else
+        the K nearest to the guessed horizon and the reference."""
+        if centers.shape[0] <= self.config.max_obstacles:
+            return np.arange(centers.shape[0])
+        return nearest_obstacles(np.concatenate([guess_pos, ref_pos]), centers, radii,
+                                 self.config.max_obstacles)
 
     def _set_parameters(self, x0: np.ndarray, u_prev: np.ndarray, ref_pos: np.ndarray,
                         ref_vel: np.ndarray, u_ref: np.ndarray, centers: np.ndarray,
@@ -246,18 +249,14 @@ class NmpcSolver:
                     chosen: np.ndarray) -> None:
         """The OCP's obstacle slots: the ``chosen`` spheres (at most K) with inflated radii,
         the unused slots dummies of radius 0 far away from the chaser."""
-        obs_c, obs_r = self._slot_c, self._slot_r
-        if chosen.shape[0] == obs_r.shape[0]:  # every slot holds a sphere
-            np.take(centers, chosen, axis=0, out=obs_c)
-            np.take(radii, chosen, out=obs_r)
-            obs_r += self.config.keepout_margin
-            return
-        centers, radii = centers[chosen], radii[chosen]
-        obs_c[:] = x0[:self.dim]
-        obs_c[:, 0] += DUMMY_OFFSET_M  # far-away dummies of radius 0 fill unused slots
-        obs_r[:] = 0.0
-        obs_c[:centers.shape[0]] = centers
-        obs_r[:radii.shape[0]] = radii + self.config.keepout_margin
+        obs_c, obs_r, k = self._slot_c, self._slot_r, chosen.shape[0]
+        np.take(centers, chosen, axis=0, out=obs_c[:k])
+        np.take(radii, chosen, out=obs_r[:k])
+        obs_r[:k] += self.config.keepout_margin
+        if k < obs_r.shape[0]:  # far-away dummies of radius 0 fill the unused slots
+            obs_c[k:] = x0[:self.dim]
+            obs_c[k:, 0] += DUMMY_OFFSET_M
+            obs_r[k:] = 0.0
 
     def _call(self) -> None:
         """Run the CasADi function on the bound arrays (zero-copy)."""
@@ -343,8 +342,7 @@ def _violation(pos: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float
 
 
 def _checked(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    arr = value if type(value) is np.ndarray and value.dtype == np.float64 else np.asarray(
-        value, dtype=float)
+    arr = np.asarray(value, dtype=float)
     if arr.shape != shape:
         raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
     if not all_finite(arr):
