@@ -1,6 +1,7 @@
 """Node-level tests of the planner, NMPC and queue nodes (in-process, real DDS)."""
 
 from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.srv import SelfTest
 from geometry_msgs.msg import AccelStamped, PoseArray
 from nav_msgs.msg import Odometry, Path
 import numpy as np
@@ -104,6 +105,13 @@ def test_planner_plans_clear_legs_and_advances_on_capture():
     assert path_clearance(leg0, CENTERS, RADII) > 0.0
     np.testing.assert_allclose(leg0[-1], TOUR[1])
     assert h.spin_until(lambda: h.got['status'] and last_status(h)['state'] == 'EXECUTING')
+    # the service answers the mission status as it stands (what a restarted simulator asks)
+    client = h.node.create_client(SelfTest, f'/apf_planner/{topics.MISSION_STATUS_SERVICE}')
+    assert h.spin_until(client.service_is_ready)
+    answer = client.call_async(SelfTest.Request())
+    assert h.spin_until(answer.done)
+    [status] = answer.result().status
+    assert convert.diagnostic_values_of(status) == last_status(h)
     # near the target but too fast: not captured
     h.send_odom(1.0, [2.95, 0.0, 0.5, 0.0])
     assert h.spin_until(lambda: last_status(h)['odom_stamp'] == str(1_000_000_000))

@@ -1,5 +1,7 @@
 """Node-level tests of the simulator: lockstep stepping, stamps, saturation, bad commands."""
 
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.srv import SelfTest
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -8,9 +10,11 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from apf_planner.planner_node import PlannerNode
 from chaser_sim.basilisk_plant import BasiliskPlant
 from chaser_sim.orbit import OrbitParams
 from chaser_sim.sim_node import SimNode
+from debris_core.ros.runner import NodeExit
 from debris_core.config import ConfigError
 from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
 from debris_core import topics
@@ -75,6 +79,50 @@ def test_lockstep_steps_once_per_answered_command_and_saturates():
     ex.shutdown()
     sim.destroy_node()
     helper.destroy_node()
+
+
+def test_a_fresh_planner_answers_waiting_and_the_simulator_starts():
+    """The planner in the graph is asked before the first odometry; WAITING lets it start."""
+    planner = PlannerNode(parameter_overrides=[Parameter('await_consumers', value=False)])
+    sim = make_sim(await_consumers=False, await_nodes=['commander'])
+    helper = rclpy.create_node('commander')
+    cmd = Commander(helper, (0.0, 0.0))
+    ex = SingleThreadedExecutor()
+    for node in (planner, sim, helper):
+        ex.add_node(node)
+    assert spin_until(ex, lambda: len(cmd.odom) > 3)
+    assert sim.status_query is not None and sim.status_query.done()
+    ex.shutdown()
+    for node in (planner, sim, helper):
+        node.destroy_node()
+
+
+@pytest.mark.parametrize('state', ['EXECUTING', 'PLANNING', 'COMPLETE', 'FAILED'])
+def test_a_restarted_simulator_refuses_a_mission_under_way_before_any_odometry(state):
+    """A planner reporting anything but WAITING: the simulator ends (NodeExit), no odometry."""
+    planner = rclpy.create_node(topics.PRODUCERS[topics.MISSION_STATUS_TOPIC])
+    values = {'state': state, 'leg': 1, 'legs_total': 3, 'odom_stamp': 10_900_000_000}
+
+    def answer(request, response):
+        response.status = list(convert.diagnostic_msg(
+            topics.MISSION_STATUS_NAME, DiagnosticStatus.OK, state, values,
+            convert.time_msg_ns(0)).status)
+        return response
+
+    planner.create_service(SelfTest, f'~/{topics.MISSION_STATUS_SERVICE}', answer)
+    sim = make_sim(await_consumers=False, await_nodes=['commander'])
+    helper = rclpy.create_node('commander')
+    cmd = Commander(helper, (0.0, 0.0))
+    ex = SingleThreadedExecutor()
+    for node in (planner, sim, helper):
+        ex.add_node(node)
+    with pytest.raises(NodeExit, match=f'a mission is under way .*{state}, leg 1 of 3, '
+                                       r't = 10\.9 s'):
+        spin_until(ex, lambda: False, 'the refusal')
+    assert cmd.odom == [] and not sim.published
+    ex.shutdown()
+    for node in (planner, sim, helper):
+        node.destroy_node()
 
 
 def test_nan_command_is_rejected_and_never_reaches_the_state():

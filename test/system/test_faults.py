@@ -5,8 +5,11 @@ Each run is the launcher on the small world (two targets, a few seconds of wall 
 test's ROS domain (``--open-network``) so the test follows ``/mission/status`` and kills the
 node (its pid file) once the first target is visited. What must hold, per node:
 
-* planner: restarted at the last reported leg (``start_leg``), the mission completes;
-* queue: restarted, it latches the same world again, the mission completes;
+* planner: restarted at the last leg the launcher heard of (``start_leg``; one too few when
+  the killed planner's last status, the capture, did not reach the launcher), it resumes at
+  the leg the test saw and never flies a leg again, the mission completes;
+* queue: restarted, it latches the same world again, the mission completes (the simulator is
+  frozen meanwhile, so the restart is seen mid-mission however slowly the queue starts);
 * simulator: restarted, it refuses the mission under way (it would put the chaser back at the
   dock): the mission ends with that one-line reason, the bag is complete and no odometry
   sample comes from the restarted process;
@@ -26,6 +29,7 @@ import contextlib
 import json
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -131,20 +135,28 @@ def fly(tmp_path: Path, domain: int, fault, *extra: str, recorder: dict | None =
     return code, run_dir, log.read_text()
 
 
-def kill_when_first_target_visited(node: str, killed: dict, then=None):
+def kill_when_first_target_visited(node: str, killed: dict, then=None, freeze: str = ''):
     """A fault: SIGKILL ``node`` after the first capture, wait until it was restarted (and
-    ``then(watcher)`` holds, if given)."""
+    ``then(watcher)`` holds, if given). ``freeze``: a node held stopped (SIGSTOP) from just
+    before the kill until then: the simulator, so the lockstep mission cannot end first."""
     def fault(watcher: Watcher, run_dir: Path) -> None:
         watcher.wait(first_target_visited, 'the first target to be visited')
-        pid_file = run_dir / 'logs' / f'{node}.pid'
-        killed['pid'] = read_pid(pid_file)
-        killed['status'] = dict(watcher.status)
-        os.kill(killed['pid'], signal.SIGKILL)
-        killed['new_pid'] = wait_for(
-            lambda: read_pid(pid_file) not in (None, killed['pid']) and read_pid(pid_file),
-            f'the launcher to restart {node}', DEADLINE_S, step=watcher.spin)
-        if then is not None:
-            watcher.wait(lambda _: then(watcher), f'the restarted {node}')
+        frozen = read_pid(run_dir / 'logs' / f'{freeze}.pid') if freeze else None
+        if frozen is not None:
+            os.kill(frozen, signal.SIGSTOP)
+        try:
+            pid_file = run_dir / 'logs' / f'{node}.pid'
+            killed['pid'] = read_pid(pid_file)
+            killed['status'] = dict(watcher.status)
+            os.kill(killed['pid'], signal.SIGKILL)
+            killed['new_pid'] = wait_for(
+                lambda: read_pid(pid_file) not in (None, killed['pid']) and read_pid(pid_file),
+                f'the launcher to restart {node}', DEADLINE_S, step=watcher.spin)
+            if then is not None:
+                watcher.wait(lambda _: then(watcher), f'the restarted {node}')
+        finally:
+            if frozen is not None:
+                os.kill(frozen, signal.SIGCONT)
     return fault
 
 
@@ -201,7 +213,9 @@ def test_killed_planner_resumes_at_its_leg_and_the_mission_completes(tmp_path, r
     assert 'apf_planner exited with status -9: restarting it' in output
     leg = int(killed['status']['leg'])
     assert leg >= 1
-    assert f'start_leg:={leg}' in (run_dir / 'commands.txt').read_text()
+    told = [int(n) for n in re.findall(r'start_leg:=(\d+)',
+                                       (run_dir / 'commands.txt').read_text())]
+    assert len(told) == 1 and told[0] in (leg - 1, leg), told     # the restart's
     log = (run_dir / 'logs' / 'apf_planner.log').read_text()
     assert f'resuming the mission at leg {leg}' in log
     # the restarted planner never planned the legs already flown again
@@ -215,7 +229,8 @@ def test_killed_queue_latches_the_same_world_again_and_the_mission_completes(
     killed = {}
     code, run_dir, output = fly(tmp_path, ros_domain,
                                 kill_when_first_target_visited(
-                                    'debris_queue', killed, then=lambda w: w.tours >= 2),
+                                    'debris_queue', killed, then=lambda w: w.tours >= 2,
+                                    freeze='chaser_sim'),
                                 '--respawn', 'debris_queue')
     assert_completed(code, run_dir, output)
     assert 'debris_queue exited with status -9: restarting it' in output

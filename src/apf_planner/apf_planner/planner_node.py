@@ -3,7 +3,10 @@
 Inputs: ``/debris/targets`` (tour, dock first and last), ``/debris/obstacles``, ``/chaser/odom``.
 Outputs: ``/planner/path`` (latched, one leg) and ``/mission/status`` (latched, one message per
 odometry sample, stamped with that odometry's time so the controller can synchronise on it in
-lockstep runs).
+lockstep runs). Service ``~/get_mission_status`` (diagnostic_msgs/srv/SelfTest) answers with the
+mission status as it stands (the values of the last ``/mission/status``, or WAITING before the
+first): a restarted simulator asks it whether a mission is under way, an answer a latched
+sample cannot give (it may still be in transit when nothing says so).
 
 The mission logic (legs, captures, planning, status values) is
 :class:`~debris_core.supervisor.MissionSupervisor` with an
@@ -13,6 +16,7 @@ logs. NaN/Inf or absurd odometry is rejected (the last good sample is kept).
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.srv import SelfTest
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry, Path
 import numpy as np
@@ -62,6 +66,7 @@ class PlannerNode(Node):
                                  self._on_obstacles, contract.LATCHED_QOS)
         self.create_subscription(Odometry, relative(topics.ODOM_TOPIC), self._on_odom,
                                  contract.odom_qos(p.odometry.odom_reliability))
+        self.create_service(SelfTest, f'~/{topics.MISSION_STATUS_SERVICE}', self._on_status_query)
         self.work_gc = self.create_guard_condition(self._step)
         self.status_awaited = awaited(self, topics.MISSION_STATUS_TOPIC, p.await_consumers,
                                       p.await_nodes)
@@ -113,13 +118,27 @@ class PlannerNode(Node):
                 return
         self._report(stamp_ns, self.supervisor.observe(stamp_ns, x))
         self.statuses_sent += 1
+        self.status_pub.publish(self._status_msg(stamp_ns))
+
+    def _status_msg(self, stamp_ns: int) -> DiagnosticArray:
+        """The mission status answering the sample at ``stamp_ns`` (the last one sent's seq)."""
         status = self.supervisor.status(stamp_ns, self.statuses_sent)
         failed = status.state == topics.STATE_FAILED
-        self.status_pub.publish(convert.diagnostic_msg(
+        return convert.diagnostic_msg(
             topics.MISSION_STATUS_NAME,
             DiagnosticStatus.ERROR if failed else DiagnosticStatus.OK,
             self.supervisor.reason if failed else status.state, status.to_values(),
-            convert.time_msg_ns(stamp_ns)))
+            convert.time_msg_ns(stamp_ns))
+
+    def _on_status_query(self, request: SelfTest.Request,
+                         response: SelfTest.Response) -> SelfTest.Response:
+        """``~/get_mission_status``: the status as of the last odometry sample (module doc)."""
+        last = self.supervisor.last_stamp_ns
+        msg = self._status_msg(0 if last is None else last)
+        response.id = self.get_fully_qualified_name()
+        response.passed = bytes([msg.status[0].level != DiagnosticStatus.ERROR])
+        response.status = list(msg.status)
+        return response
 
     def _report(self, stamp_ns: int, obs: Observation) -> None:
         """Log what the sample changed and publish a newly planned leg."""
@@ -128,6 +147,9 @@ class PlannerNode(Node):
         if obs.time_reset:
             log.warn(f'odometry time went backwards (to {stamp_ns * 1e-9:.3f} s): '
                      f're-planning the current leg')
+        if obs.resumed_at is not None:
+            log.warn(f'resuming the mission at leg {obs.resumed_at}: the chaser is at '
+                     f'{obs.capture.goal} already (reached before this planner started)')
         if obs.capture is not None:
             c = obs.capture
             log.info(f'{c.goal} reached at t = {stamp_ns * 1e-9:.1f} s (miss {c.miss_m:.3f} m, '

@@ -22,17 +22,21 @@ time (it cannot answer an odometry sample that was not published) is rejected an
 
 The simulator owns the vehicle state: restarted in the middle of a mission (its process was
 killed and a supervisor started it again) it would put the chaser back at
-``initial_position``. Before its first odometry it therefore listens to the latched
-``/mission/status``: once every publisher of it is matched (and ``STATUS_SETTLE_S`` passed for
-the latched sample to arrive), a status of a mission under way (any state but WAITING) makes
-it refuse to start: one line on stderr, exit status 3 (:class:`~debris_core.ros.runner.NodeExit`),
-which the launcher does not restart.
+``initial_position``. Before its first odometry it therefore asks the planner (the node that
+owns ``/mission/status``, :data:`~debris_core.topics.PRODUCERS`) for the mission status on its
+``get_mission_status`` service: a mission under way (any state but WAITING) makes it refuse to
+start: one line on stderr, exit status 3 (:class:`~debris_core.ros.runner.NodeExit`), which
+the launcher does not restart. A question and its answer, not a latched sample: nothing tells
+a subscriber that a latched sample is still in transit (a loaded machine delayed one past any
+settling time). It waits for the planner's service as long as the planner node is in the
+graph (a planner that dies meanwhile is asked again once it is back); no planner node in the
+graph (after the ``await_consumers``, the planner by default) means no mission under way.
 """
 from __future__ import annotations
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.srv import SelfTest
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -56,7 +60,6 @@ NODE_NAME = 'chaser_sim'
 # wake costs the executor's walk over the node's entities (1.3 ms of CPU measured on a loaded
 # 2-core machine): at 5 ms a quarter of a core went to polling beside the flight.
 POLL_PERIOD_S = 0.05
-STATUS_SETTLE_S = 0.2  # s, wall: after the status publishers matched, for a latched sample
 
 
 class SimNode(Node):
@@ -88,11 +91,11 @@ class SimNode(Node):
         self.tf_pub = self.create_publisher(TFMessage, relative(topics.TF_TOPIC), contract.TF_QOS)
         self.cmd_sub = self.create_subscription(AccelStamped, relative(topics.ACCEL_CMD_TOPIC),
                                                 self._on_command, contract.STREAM_QOS)
-        self.status_sub = self.create_subscription(
-            DiagnosticArray, relative(topics.MISSION_STATUS_TOPIC), self._on_mission_status,
-            contract.LATCHED_QOS)
+        self.planner = topics.PRODUCERS[topics.MISSION_STATUS_TOPIC]
+        self.status_client = self.create_client(
+            SelfTest, f'{self.planner}/{topics.MISSION_STATUS_SERVICE}')
+        self.status_query = None        # the pending get_mission_status request (a Future)
         self.published = False          # the first odometry went out (the state is ours)
-        self.status_matched_at: float | None = None  # wall time every status writer matched
         self.step_gc = self.create_guard_condition(self._on_step_ready)
         self.odom_awaited = awaited(self, topics.ODOM_TOPIC, p.await_consumers, p.await_nodes)
 
@@ -109,35 +112,44 @@ class SimNode(Node):
         """A run-time change of the time-outs: used from the next timer tick on."""
         self.params = params
 
-    # -- subscription: convert and store -------------------------------------------------
-    def _on_mission_status(self, msg: DiagnosticArray) -> None:
-        if self.published:
-            return  # this simulator's own mission
-        values = convert.diagnostic_values(msg, topics.MISSION_STATUS_NAME) or {}
-        state = values.get('state', topics.STATE_WAITING)
-        if state != topics.STATE_WAITING:
-            t_s = int(values.get('odom_stamp', 0)) / NS_PER_S if values.get(
-                'odom_stamp', '').isdigit() else 0.0
-            raise NodeExit(
-                f'refused to start: a mission is under way (/mission/status {state}, leg '
-                f'{values.get("leg", "?")} of {values.get("legs_total", "?")}, t = {t_s:.1f} '
-                f's): the simulator owns the vehicle state and would put the chaser back at '
-                f'initial_position {list(self.params.initial_position)}; start a new mission')
-
+    # -- the restart check (module doc) -----------------------------------------------------
     def _may_start(self) -> bool:
-        """True once no latched status of a mission under way can still arrive (module doc)."""
-        writers = self.count_publishers(relative(topics.MISSION_STATUS_TOPIC))
-        if writers == 0:
-            # no planner, nothing under way; but a planner node already in the graph whose
-            # status publisher is not discovered yet may still hold one (a restart's race)
-            planner = (topics.PRODUCERS[topics.MISSION_STATUS_TOPIC], self.get_namespace())
-            return planner not in self.get_node_names_and_namespaces()
-        if self.status_sub.get_publisher_count() < writers:
-            self.status_matched_at = None
+        """True once the planner said no mission is under way, or no planner is in the graph."""
+        present = (self.planner, self.get_namespace()) in self.get_node_names_and_namespaces()
+        if self.status_query is None and not present:
+            return True
+        if self.status_query is not None and not self.status_query.done() and not (
+                present and self.status_client.service_is_ready()):
+            self.status_client.remove_pending_request(self.status_query)
+            self.status_query = None  # the planner died before answering: ask the next one
             return False
-        if self.status_matched_at is None:
-            self.status_matched_at = time.monotonic()
-        return time.monotonic() - self.status_matched_at >= STATUS_SETTLE_S
+        if self.status_query is None:
+            if not self.status_client.service_is_ready():
+                self.get_logger().info(f'waiting for {self.status_client.srv_name} before the '
+                                       f'first odometry', throttle_duration_sec=5.0)
+                return False
+            self.status_query = self.status_client.call_async(SelfTest.Request())
+            return False
+        if not self.status_query.done():
+            return False
+        answer = self.status_query.result()
+        values = None if answer is None else next(
+            (convert.diagnostic_values_of(s) for s in answer.status
+             if s.name == topics.MISSION_STATUS_NAME), None)
+        if values is None:
+            raise NodeExit(f'refused to start: {self.status_client.srv_name} did not answer '
+                           f'with a {topics.MISSION_STATUS_NAME!r} status, so whether a mission '
+                           f'is under way is unknown')
+        state = values.get('state', '')
+        if state == topics.STATE_WAITING:
+            return True
+        t_s = int(values['odom_stamp']) / NS_PER_S if values.get(
+            'odom_stamp', '').isdigit() else 0.0
+        raise NodeExit(
+            f'refused to start: a mission is under way ({self.planner} reports {state or "?"}, '
+            f'leg {values.get("leg", "?")} of {values.get("legs_total", "?")}, t = {t_s:.1f} '
+            f's): the simulator owns the vehicle state and would put the chaser back at '
+            f'initial_position {list(self.params.initial_position)}; start a new mission')
 
     def _on_command(self, msg: AccelStamped) -> None:
         try:

@@ -11,7 +11,10 @@ below ``capture_speed_mps``; the next leg is then planned from the chaser's meas
 A leg that cannot be planned fails the mission with its reason. Odometry time going backwards
 (a simulator reset) makes the supervisor re-plan the current leg from the new state. A
 supervisor restarted mid-mission (the planner process was restarted) is given the leg to
-start at (``start_leg``): it plans that leg from the measured state.
+start at (``start_leg``): it plans that leg from the measured state. That leg may be
+one too few (the predecessor died within one status of a capture: that status reached some
+subscribers and not others), so before the first leg it plans, a supervisor counts the goals
+the chaser already is at (the capture rule) as reached: it resumes past them, never flies back.
 """
 from __future__ import annotations
 
@@ -83,6 +86,8 @@ class Observation:
     """The planning attempt made at this sample (its path, or the failure's reason)."""
     leg: int = 0
     """The leg planned (with ``plan``)."""
+    resumed_at: int | None = None
+    """The leg the supervisor resumed at, past goals already reached before its first leg."""
 
 
 class MissionSupervisor:
@@ -105,6 +110,7 @@ class MissionSupervisor:
         self.state = STATE_WAITING
         self.reason = ''
         self.last_stamp_ns: int | None = None
+        self.planned = False                          # a leg was planned (module doc)
 
     @property
     def n_legs(self) -> int:
@@ -173,10 +179,23 @@ class MissionSupervisor:
                 if self.leg == self.n_legs:
                     self.state = STATE_COMPLETE
                     return Observation(time_reset=time_reset, capture=capture)
+        resumed_at = None
+        if not self.planned:
+            while captured(pos, vel, self.tour[self.leg + 1], self.capture_radius_m,
+                           self.capture_speed_mps):
+                capture = Capture(self.leg, self.goal, float(np.linalg.norm(
+                    pos - self.tour[self.leg + 1])), float(np.linalg.norm(vel)))
+                self.leg += 1
+                resumed_at = self.leg
+                if self.leg == self.n_legs:
+                    self.state = STATE_COMPLETE
+                    return Observation(time_reset=time_reset, capture=capture,
+                                       resumed_at=resumed_at)
         plan = None
         if self.path_stamp_ns == NO_PATH:
             plan = self._plan(stamp_ns, pos)
-        return Observation(time_reset=time_reset, capture=capture, plan=plan, leg=self.leg)
+        return Observation(time_reset=time_reset, capture=capture, plan=plan, leg=self.leg,
+                           resumed_at=resumed_at)
 
     def _plan(self, stamp_ns: int, pos: np.ndarray) -> LegPlan:
         self.state = STATE_PLANNING
@@ -187,6 +206,7 @@ class MissionSupervisor:
             return plan
         self.path = np.asarray(plan.path, dtype=float)
         self.path_stamp_ns = int(stamp_ns)
+        self.planned = True
         self.state = STATE_EXECUTING
         return plan
 

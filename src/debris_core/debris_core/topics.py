@@ -65,11 +65,13 @@ CONSUMERS = {
     CLOCK_TOPIC: (),
 }
 
-# The node that publishes a stream whose absence means something (node name, relative to the
-# namespace): no publisher of /mission/status and no planner node means no mission under way.
+# The node that owns a stream whose absence means something (node name, relative to the
+# namespace): no planner node means no mission under way. It answers the private service
+# MISSION_STATUS_SERVICE (diagnostic_msgs/srv/SelfTest: the 'mission' status as it stands).
 PRODUCERS = {
     MISSION_STATUS_TOPIC: 'apf_planner',
 }
+MISSION_STATUS_SERVICE = 'get_mission_status'
 
 # The topics published transient_local (debris_core.ros.contract.LATCHED_QOS): a late
 # subscriber (a restarted node, the recorder) gets the last message.

@@ -205,5 +205,10 @@ def diagnostic_values(msg: DiagnosticArray, name: str) -> dict[str, str] | None:
     """Return the key-values of the status called ``name``, or None if absent."""
     for status in msg.status:
         if status.name == name:
-            return {kv.key: kv.value for kv in status.values}
+            return diagnostic_values_of(status)
     return None
+
+
+def diagnostic_values_of(status: DiagnosticStatus) -> dict[str, str]:
+    """Return the key-values of one DiagnosticStatus."""
+    return {kv.key: kv.value for kv in status.values}
