@@ -2,10 +2,12 @@
 
 No launcher: the recorder first, then the queue, the planner, the NMPC and the simulator,
 each from its installed executable with the shared ``config/mission.yaml`` and only what the
-launcher would derive from the world (its file, the dock as the initial position, sim time);
-no start-gate counts or names. The start gates by name keep the streams from starting
-before their consumers, the recorder (started first) sees every publisher from the first
-message, so the bag must say complete and the mission a success.
+launcher would derive (the world file, the dock as the initial position, sim time, and
+``await_nodes: [recorder]`` on the three stream publishers); no start-gate counts. The start
+gates by name keep the streams from starting before their consumers and the recorder, so the
+bag must say complete and the mission a success. Without the recorder in ``await_nodes`` a
+stream may start before discovery matched the recorder (make test saw the first 9 s of
+odometry missing from the bag: it then says incomplete, as it must).
 """
 import os
 import signal
@@ -58,14 +60,15 @@ def test_a_graph_started_by_hand_records_a_complete_bag(tmp_path, ros_domain):
         procs['recorder'], _ = start_recorder({'output_dir': str(bag)}, tmp_path,
                                               domain=ros_domain)
         sim_time = ('-p', 'use_sim_time:=true')
+        recorded = ('-p', 'await_nodes:=[recorder]')
         procs['queue'] = start('debris_queue', 'queue_node', tmp_path / 'queue.log',
                                ros_domain, '-p', f'world_file:={world_file}')
         procs['planner'] = start('apf_planner', 'planner_node', tmp_path / 'planner.log',
-                                 ros_domain, *sim_time)
+                                 ros_domain, *sim_time, *recorded)
         procs['nmpc'] = start('nmpc_controller', 'nmpc_node', tmp_path / 'nmpc.log',
-                              ros_domain, *sim_time)
+                              ros_domain, *sim_time, *recorded)
         procs['sim'] = start('chaser_sim', 'sim_node', tmp_path / 'sim.log', ros_domain,
-                             '-p', f'initial_position:=[{dock}]')
+                             '-p', f'initial_position:=[{dock}]', *recorded)
         wait_for(lambda: any(s.state in topics.TERMINAL_STATES for s in statuses)
                  or any(p.poll() is not None for p in procs.values()),
                  'the mission to end', MISSION_DEADLINE_S,
