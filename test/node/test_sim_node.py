@@ -1,4 +1,5 @@
 """Node-level tests of the simulator: lockstep stepping, stamps, saturation, bad commands."""
+import contextlib
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.srv import SelfTest
@@ -81,20 +82,29 @@ def test_lockstep_steps_once_per_answered_command_and_saturates():
     helper.destroy_node()
 
 
-def test_a_fresh_planner_answers_waiting_and_the_simulator_starts():
-    """The planner in the graph is asked before the first odometry; WAITING lets it start."""
-    planner = PlannerNode(parameter_overrides=[Parameter('await_consumers', value=False)])
+@contextlib.contextmanager
+def sim_beside(planner):
+    """A simulator and a commander beside ``planner`` on one executor: (sim, commander, ex)."""
     sim = make_sim(await_consumers=False, await_nodes=['commander'])
     helper = rclpy.create_node('commander')
     cmd = Commander(helper, (0.0, 0.0))
     ex = SingleThreadedExecutor()
     for node in (planner, sim, helper):
         ex.add_node(node)
-    assert spin_until(ex, lambda: len(cmd.odom) > 3)
-    assert sim.status_query is not None and sim.status_query.done()
-    ex.shutdown()
-    for node in (planner, sim, helper):
-        node.destroy_node()
+    try:
+        yield sim, cmd, ex
+    finally:
+        ex.shutdown()
+        for node in (planner, sim, helper):
+            node.destroy_node()
+
+
+def test_a_fresh_planner_answers_waiting_and_the_simulator_starts():
+    """The planner in the graph is asked before the first odometry; WAITING lets it start."""
+    planner = PlannerNode(parameter_overrides=[Parameter('await_consumers', value=False)])
+    with sim_beside(planner) as (sim, cmd, ex):
+        assert spin_until(ex, lambda: len(cmd.odom) > 3)
+        assert sim.status_query is not None and sim.status_query.done()
 
 
 @pytest.mark.parametrize('state', ['EXECUTING', 'PLANNING', 'COMPLETE', 'FAILED'])
@@ -110,19 +120,11 @@ def test_a_restarted_simulator_refuses_a_mission_under_way_before_any_odometry(s
         return response
 
     planner.create_service(SelfTest, f'~/{topics.MISSION_STATUS_SERVICE}', answer)
-    sim = make_sim(await_consumers=False, await_nodes=['commander'])
-    helper = rclpy.create_node('commander')
-    cmd = Commander(helper, (0.0, 0.0))
-    ex = SingleThreadedExecutor()
-    for node in (planner, sim, helper):
-        ex.add_node(node)
-    with pytest.raises(NodeExit, match=f'a mission is under way .*{state}, leg 1 of 3, '
-                                       r't = 10\.9 s'):
-        spin_until(ex, lambda: False, 'the refusal')
-    assert cmd.odom == [] and not sim.published
-    ex.shutdown()
-    for node in (planner, sim, helper):
-        node.destroy_node()
+    with sim_beside(planner) as (sim, cmd, ex):
+        with pytest.raises(NodeExit, match=f'a mission is under way .*{state}, leg 1 of 3, '
+                                           r't = 10\.9 s'):
+            spin_until(ex, lambda: False, 'the refusal')
+        assert cmd.odom == [] and not sim.published
 
 
 def test_nan_command_is_rejected_and_never_reaches_the_state():
