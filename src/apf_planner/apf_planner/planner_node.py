@@ -66,7 +66,8 @@ class PlannerNode(Node):
                                  self._on_obstacles, contract.LATCHED_QOS)
         self.create_subscription(Odometry, relative(topics.ODOM_TOPIC), self._on_odom,
                                  contract.odom_qos(p.odometry.odom_reliability))
-        self.create_service(SelfTest, f'~/{topics.MISSION_STATUS_SERVICE}', self._on_status_query)
+        self.create_service(SelfTest, f'~/{topics.MISSION_STATUS_SERVICE}', self._on_status_query,
+                            qos_profile=contract.SERVICE_QOS)
         self.work_gc = self.create_guard_condition(self._step)
         self.status_awaited = awaited(self, topics.MISSION_STATUS_TOPIC, p.await_consumers,
                                       p.await_nodes)

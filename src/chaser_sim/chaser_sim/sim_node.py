@@ -93,7 +93,8 @@ class SimNode(Node):
                                                 self._on_command, contract.STREAM_QOS)
         self.planner = topics.PRODUCERS[topics.MISSION_STATUS_TOPIC]
         self.status_client = self.create_client(
-            SelfTest, f'{self.planner}/{topics.MISSION_STATUS_SERVICE}')
+            SelfTest, f'{self.planner}/{topics.MISSION_STATUS_SERVICE}',
+            qos_profile=contract.SERVICE_QOS)
         self.status_query = None        # the pending get_mission_status request (a Future)
         self.published = False          # the first odometry went out (the state is ours)
         self.step_gc = self.create_guard_condition(self._on_step_ready)

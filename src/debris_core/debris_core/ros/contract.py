@@ -34,6 +34,9 @@ STATUS_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOC
 SENSOR_QOS = _profile(ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE, 10)
 # /clock as rclpy's TimeSource subscribes to it (best effort, depth 1) matches a reliable writer.
 CLOCK_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 1)
+# The planner's get_mission_status service and the simulator's client: rclpy's services
+# default (rmw_qos_profile_services_default: reliable, volatile, keep last 10).
+SERVICE_QOS = _profile(ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 10)
 # TF as tf2_ros broadcasts it (tf2_ros/qos.hpp, Jazzy): /tf as DynamicBroadcasterQoS (reliable,
 # volatile, depth 100), /tf_static as StaticBroadcasterQoS (reliable, transient_local, depth 1:
 # one message holding every static transform). tf2's listeners subscribe with depth 100
