@@ -90,8 +90,10 @@ def test_bag_holds_the_chaser_transform_of_every_odometry_sample_and_the_world_f
     assert {(t.header.frame_id, t.child_frame_id) for t in tf} == {('map', 'chaser')}
     stamps = [t.header.stamp.sec + t.header.stamp.nanosec * 1e-9 for t in tf]
     # once per sample, from the first step to the last (the recorder may stop between the
-    # last sample's odometry and its transform)
-    assert stamps == sorted(set(stamps)) and stamps[0] <= 0.1 and max(odom) - stamps[-1] <= 0.1
+    # last sample's odometry and its transform: one step, 0.1 s; stamps in float seconds)
+    step_s = 0.1 + 1e-9
+    assert stamps == sorted(set(stamps)) and stamps[0] <= step_s
+    assert max(odom) - stamps[-1] <= step_s
     assert stamps == sorted(s for s in odom if stamps[0] <= s <= stamps[-1])
     for t, stamp in zip(tf, stamps):
         tr = t.transform.translation
