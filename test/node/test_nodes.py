@@ -110,8 +110,8 @@ def test_planner_plans_clear_legs_and_advances_on_capture():
     assert h.spin_until(client.service_is_ready)
     answer = client.call_async(SelfTest.Request())
     assert h.spin_until(answer.done)
-    [status] = answer.result().status
-    assert convert.diagnostic_values_of(status) == last_status(h)
+    assert len(answer.result().status) == 1
+    assert convert.diagnostic_values(answer.result(), 'mission') == last_status(h)
     # near the target but too fast: not captured
     h.send_odom(1.0, [2.95, 0.0, 0.5, 0.0])
     assert h.spin_until(lambda: last_status(h)['odom_stamp'] == str(1_000_000_000))

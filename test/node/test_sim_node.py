@@ -16,6 +16,7 @@ from chaser_sim.basilisk_plant import BasiliskPlant
 from chaser_sim.orbit import OrbitParams
 from chaser_sim.sim_node import SimNode
 from debris_core.ros.runner import NodeExit
+from debris_core.status import MissionStatus
 from debris_core.config import ConfigError
 from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
 from debris_core import topics
@@ -111,7 +112,9 @@ def test_a_fresh_planner_answers_waiting_and_the_simulator_starts():
 def test_a_restarted_simulator_refuses_a_mission_under_way_before_any_odometry(state):
     """A planner reporting anything but WAITING: the simulator ends (NodeExit), no odometry."""
     planner = rclpy.create_node(topics.PRODUCERS[topics.MISSION_STATUS_TOPIC])
-    values = {'state': state, 'leg': 1, 'legs_total': 3, 'odom_stamp': 10_900_000_000}
+    values = MissionStatus(state=state, leg=1, legs_total=3, targets_visited=1, targets_total=2,
+                           goal='target 2', capture_radius_m=0.1, odom_stamp=10_900_000_000,
+                           path_stamp=10_000_000_000, seq=110).to_values()
 
     def answer(request, response):
         response.status = list(convert.diagnostic_msg(
@@ -123,6 +126,17 @@ def test_a_restarted_simulator_refuses_a_mission_under_way_before_any_odometry(s
     with sim_beside(planner) as (sim, cmd, ex):
         with pytest.raises(NodeExit, match=f'a mission is under way .*{state}, leg 1 of 3, '
                                            r't = 10\.9 s'):
+            spin_until(ex, lambda: False, 'the refusal')
+        assert cmd.odom == [] and not sim.published
+
+
+def test_a_simulator_refuses_to_start_when_the_planner_s_answer_holds_no_valid_status():
+    """Whether a mission is under way is unknown: refused, never a start by default."""
+    planner = rclpy.create_node(topics.PRODUCERS[topics.MISSION_STATUS_TOPIC])
+    planner.create_service(SelfTest, f'~/{topics.MISSION_STATUS_SERVICE}',
+                           lambda request, response: response)   # no status in it
+    with sim_beside(planner) as (sim, cmd, ex):
+        with pytest.raises(NodeExit, match='without a valid mission status .*unknown'):
             spin_until(ex, lambda: False, 'the refusal')
         assert cmd.odom == [] and not sim.published
 

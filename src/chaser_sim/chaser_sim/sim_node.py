@@ -53,6 +53,7 @@ from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.gates import awaited, missing_subscribers
 from debris_core.ros.runner import NodeExit, run_node
+from debris_core.status import MissionStatus
 from debris_core.units import NS_PER_S
 
 NODE_NAME = 'chaser_sim'
@@ -117,40 +118,42 @@ class SimNode(Node):
     def _may_start(self) -> bool:
         """True once the planner said no mission is under way, or no planner is in the graph."""
         present = (self.planner, self.get_namespace()) in self.get_node_names_and_namespaces()
-        if self.status_query is None and not present:
-            return True
-        if self.status_query is not None and not self.status_query.done() and not (
-                present and self.status_client.service_is_ready()):
-            self.status_client.remove_pending_request(self.status_query)
-            self.status_query = None  # the planner died before answering: ask the next one
-            return False
-        if self.status_query is None:
-            if not self.status_client.service_is_ready():
+        query = self.status_query
+        if query is None:
+            if not present:
+                return True
+            if self.status_client.service_is_ready():
+                self.status_query = self.status_client.call_async(SelfTest.Request())
+            else:
                 self.get_logger().info(f'waiting for {self.status_client.srv_name} before the '
                                        f'first odometry', throttle_duration_sec=5.0)
-                return False
-            self.status_query = self.status_client.call_async(SelfTest.Request())
             return False
-        if not self.status_query.done():
+        if not query.done():
+            if not (present and self.status_client.service_is_ready()):
+                self.status_client.remove_pending_request(query)
+                self.status_query = None  # the planner died before answering: ask the next
             return False
-        answer = self.status_query.result()
-        values = None if answer is None else next(
-            (convert.diagnostic_values_of(s) for s in answer.status
-             if s.name == topics.MISSION_STATUS_NAME), None)
-        if values is None:
-            raise NodeExit(f'refused to start: {self.status_client.srv_name} did not answer '
-                           f'with a {topics.MISSION_STATUS_NAME!r} status, so whether a mission '
-                           f'is under way is unknown')
-        state = values.get('state', '')
-        if state == topics.STATE_WAITING:
+        status = self._answered_status(query.result())
+        if status.state == topics.STATE_WAITING:
             return True
-        t_s = int(values['odom_stamp']) / NS_PER_S if values.get(
-            'odom_stamp', '').isdigit() else 0.0
         raise NodeExit(
-            f'refused to start: a mission is under way ({self.planner} reports {state or "?"}, '
-            f'leg {values.get("leg", "?")} of {values.get("legs_total", "?")}, t = {t_s:.1f} '
+            f'refused to start: a mission is under way ({self.planner} reports {status.state}, '
+            f'leg {status.leg} of {status.legs_total}, t = {status.odom_stamp / NS_PER_S:.1f} '
             f's): the simulator owns the vehicle state and would put the chaser back at '
             f'initial_position {list(self.params.initial_position)}; start a new mission')
+
+    def _answered_status(self, answer: SelfTest.Response | None) -> MissionStatus:
+        """The planner's answer as a MissionStatus; NodeExit if it holds none (unknown)."""
+        values = None if answer is None else convert.diagnostic_values(
+            answer, topics.MISSION_STATUS_NAME)
+        try:
+            if values is None:
+                raise ValueError(f'no {topics.MISSION_STATUS_NAME!r} status')
+            return MissionStatus.from_values(values)
+        except ValueError as exc:
+            raise NodeExit(f'refused to start: {self.status_client.srv_name} answered '
+                           f'without a valid mission status ({exc}), so whether a mission is '
+                           f'under way is unknown') from None
 
     def _on_command(self, msg: AccelStamped) -> None:
         try:

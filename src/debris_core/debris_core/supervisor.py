@@ -167,30 +167,23 @@ class MissionSupervisor:
         if self.tour is None or not self.obstacles_known or self.terminal:
             return Observation(time_reset=time_reset)
         pos, vel = x[:self.dim], x[self.dim:2 * self.dim]
-        capture = None
-        if self.path_stamp_ns != NO_PATH:
+        # A goal counts when reached on its leg's path, or, before this supervisor's first
+        # leg, when the chaser already is at it (module doc): then any number in a row.
+        capture = resumed_at = None
+        while (self.path_stamp_ns != NO_PATH or not self.planned) and captured(
+                pos, vel, self.tour[self.leg + 1], self.capture_radius_m,
+                self.capture_speed_mps):
             goal = self.tour[self.leg + 1]
-            if captured(pos, vel, goal, self.capture_radius_m, self.capture_speed_mps):
-                capture = Capture(self.leg, self.goal, float(np.linalg.norm(pos - goal)),
-                                  float(np.linalg.norm(vel)))
-                self.leg += 1
-                self.path = None
-                self.path_stamp_ns = NO_PATH
-                if self.leg == self.n_legs:
-                    self.state = STATE_COMPLETE
-                    return Observation(time_reset=time_reset, capture=capture)
-        resumed_at = None
-        if not self.planned:
-            while captured(pos, vel, self.tour[self.leg + 1], self.capture_radius_m,
-                           self.capture_speed_mps):
-                capture = Capture(self.leg, self.goal, float(np.linalg.norm(
-                    pos - self.tour[self.leg + 1])), float(np.linalg.norm(vel)))
-                self.leg += 1
-                resumed_at = self.leg
-                if self.leg == self.n_legs:
-                    self.state = STATE_COMPLETE
-                    return Observation(time_reset=time_reset, capture=capture,
-                                       resumed_at=resumed_at)
+            capture = Capture(self.leg, self.goal, float(np.linalg.norm(pos - goal)),
+                              float(np.linalg.norm(vel)))
+            self.leg += 1
+            self.path = None
+            self.path_stamp_ns = NO_PATH
+            resumed_at = None if self.planned else self.leg
+            if self.leg == self.n_legs:
+                self.state = STATE_COMPLETE
+                return Observation(time_reset=time_reset, capture=capture,
+                                   resumed_at=resumed_at)
         plan = None
         if self.path_stamp_ns == NO_PATH:
             plan = self._plan(stamp_ns, pos)

@@ -12,6 +12,7 @@ from typing import Mapping
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.srv import SelfTest
 from geometry_msgs.msg import AccelStamped, Pose, PoseArray, PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
@@ -201,14 +202,12 @@ def diagnostic_msg(name: str, level: bytes, message: str, values: Mapping[str, o
     return out
 
 
-def diagnostic_values(msg: DiagnosticArray, name: str) -> dict[str, str] | None:
-    """Return the key-values of the status called ``name``, or None if absent."""
+def diagnostic_values(msg: DiagnosticArray | SelfTest.Response,
+                      name: str) -> dict[str, str] | None:
+    """Return the key-values of the status called ``name`` in ``msg.status`` (a
+    DiagnosticArray, or a SelfTest answer such as the planner's get_mission_status), or None
+    if absent."""
     for status in msg.status:
         if status.name == name:
-            return diagnostic_values_of(status)
+            return {kv.key: kv.value for kv in status.values}
     return None
-
-
-def diagnostic_values_of(status: DiagnosticStatus) -> dict[str, str]:
-    """Return the key-values of one DiagnosticStatus."""
-    return {kv.key: kv.value for kv in status.values}
