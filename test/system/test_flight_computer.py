@@ -49,12 +49,16 @@ REMAPS = ['--remap', f'{topics.ODOM_TOPIC}:={FC_ODOM}',
 TOPICS = TopicNames(odom=FC_ODOM, accel_cmd=FC_CMD)
 TRUTH_TOPICS = TopicNames(odom=FC_TRUTH, accel_cmd=FC_CMD)
 A_MAX = 0.2                 # m/s^2, thruster saturation of the stand-in (= nmpc.a_max)
-TIME_SCALE = 4.0            # stand-in clock / wall clock: ~120 s of mission in ~30 s wall
+# Stand-in clock / wall clock: ~130 s of mission in ~65 s wall. The NMPC's control period
+# (0.1 s of stand-in time) is then a 50 ms wall deadline; at 4x (25 ms) a 2-core machine with two
+# busy loops beside the graph (make stress) missed it: latency p99 0.17-0.6 s wall, 1 s and more
+# of stand-in time flown on an old command, a collision seen (min clearance -0.16 m).
+TIME_SCALE = 2.0
 # Dropout on the stand-in clock after its first command (the mission's start): the chaser is on the
 # straight, obstacle-free leg T1 -> T6, so coasting through it is safe. 3.2 s of stand-in
-# time is 0.8 s wall: longer than the NMPC's odom_timeout_s (0.5 s) on either clock.
+# time is 1.6 s wall: longer than the NMPC's odom_timeout_s (0.5 s) on either clock.
 DROPOUT_START_S, DROPOUT_S = 27.0, 3.2
-MISSION_TIMEOUT_S = 150.0   # s wall, launcher limit (the mission takes ~35 s)
+MISSION_TIMEOUT_S = 240.0   # s wall, launcher limit (the mission takes ~65-80 s)
 DEADLINE_S = 60.0           # s wall, for each poll below
 STANDIN = ('debris_testing', 'fc_standin')
 

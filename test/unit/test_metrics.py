@@ -14,8 +14,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from debris_analysis.analyze import main as analyze_main
 from debris_bag.writer import BagWriter
-from debris_analysis.metrics import (compute_metrics, held_delta_v, metrics_from_recording,
-                                     sample_clearance, smoothness, total_curvature)
+from debris_analysis.metrics import (compute_metrics, failed_criteria, held_delta_v,
+                                     metrics_from_recording, sample_clearance, smoothness,
+                                     total_curvature)
 from debris_analysis.plots import (plot_clearance, plot_solve_time, plot_speed_accel,
                                    plot_trajectory)
 from debris_analysis.recording import load_recording, Recording, StatusSample
@@ -219,8 +220,8 @@ def square_samples():
 FALLBACKS = {10: 'brake', 20: 'shifted_plan', 30: 'True'}   # steps that did not use the solver
 
 
-@pytest.fixture
-def square_bag(tmp_path):
+def square_events() -> list:
+    """The closed square's recording: three targets, back at the dock, complete."""
     points, velocities = square_samples()
     events = [(log_ns(0.0, -2), '/debris/targets', pose_array(CORNERS)),
               (log_ns(0.0, -1), '/debris/obstacles', markers([])),
@@ -244,7 +245,12 @@ def square_bag(tmp_path):
         events.append((log_ns(t, 200), '/nmpc/status', diagnostic('nmpc', t, values)))
     t_end = (len(points) - 1) * STEP
     events.append(mission_status(t_end, 'COMPLETE', 3, 3, CAPTURE, 300))
-    return write_mission(tmp_path / 'square', events)
+    return events
+
+
+@pytest.fixture
+def square_bag(tmp_path):
+    return write_mission(tmp_path / 'square', square_events())
 
 
 def test_closed_square_metrics_match_closed_form(square_bag):
@@ -538,3 +544,44 @@ def test_lost_commands_nmpc_statuses_and_odometry_are_found_by_their_publishers_
                     and abs(_stamp_s(msg) - 3.0) < 1e-6)
     assert compute_metrics(odom)['recording_problems'] == [
         'odometry: 1 samples answered by a status are not recorded (first at 3.00 s)']
+
+
+def test_the_dock_is_judged_on_the_sample_complete_answered_not_on_the_hold_after_it(tmp_path):
+    """Captured at the dock, then held (drifting out) until the graph was stopped."""
+    events = square_events()
+    t_end = (len(square_samples()[0]) - 1) * STEP
+    for k, x in enumerate((0.1, 0.3), start=1):   # after COMPLETE, beyond CAPTURE at the end
+        t = t_end + k * STEP
+        events.append((log_ns(t), '/chaser/odom', odom(t, (x, 0.0, 0.0), (0.8, 0.0, 0.0))))
+        events.append((log_ns(t, 100), '/chaser/accel_cmd', accel(t, (0.0, 0.0, 0.0))))
+    m = compute_metrics(write_mission(tmp_path / 'hold', events))
+    assert m['returned_to_dock'] is True and m['success'] is True
+    assert m['dock_distance_m'] == 0.0
+    assert m['dock_distance_last_m'] == pytest.approx(0.3, abs=1e-12)
+    assert failed_criteria(m) == []
+
+
+def test_failed_criteria_name_every_reason_success_is_refused(line_bag, square_bag):
+    assert failed_criteria(compute_metrics(square_bag)) == []
+    m = compute_metrics(line_bag)
+    reasons = failed_criteria(m)
+    assert m['success'] is False and len(reasons) == 2
+    assert reasons[0].startswith('not back at the dock (1.250 m from it at the end')
+    assert reasons[1] == '5 odometry samples inside an obstacle'
+    m.update(targets_visited=0, recording_problems=['no /mission/status message'])
+    assert failed_criteria(m)[0] == '0 of 1 targets visited'
+    assert failed_criteria(m)[-1] == 'the recording is incomplete (no /mission/status message)'
+
+
+def test_the_launcher_says_in_one_line_when_a_live_complete_is_no_success_in_the_bag(
+        line_bag, tmp_path, capsys):
+    from debris_bringup.launcher import report
+    code = report(tmp_path, line_bag, graph=None, plot=False, outcome='COMPLETE')
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1, err
+    assert err[0] == ("mission: warning: the live outcome was COMPLETE but the bag's metrics say "
+                      "no success: not back at the dock (1.250 m from it at the end, capture "
+                      "radius 0.2 m, final state COMPLETE); 5 odometry samples inside an "
+                      "obstacle")
+    metrics = json.loads((tmp_path / 'metrics.json').read_text())
+    assert metrics['live_outcome'] == 'COMPLETE' and metrics['success'] is False

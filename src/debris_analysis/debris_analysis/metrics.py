@@ -13,7 +13,8 @@ are the recording's (distinct stamps), command ``k`` being ``a_k`` at ``t_k``.
 | `targets_reached_odom` | targets with an odometry sample within `capture_radius_m` (check) |
 | `final_state` | `state` of the last `/mission/status` |
 | `returned_to_dock` | final state `COMPLETE` and `dock_distance_m` <= `capture_radius_m` |
-| `dock_distance_m` | last odometry position to the dock (first pose of the targets), m |
+| `dock_distance_m` | odometry position at the end of the flight (+) to the dock, m |
+| `dock_distance_last_m` | last odometry position (after the hold at the dock) to the dock, m |
 | `collisions` | odometry samples strictly inside any sphere of `/debris/obstacles` |
 | `min_clearance_m` | min over samples and spheres of \|p - c\| - r, m (negative inside) |
 | `delta_v_mps` | sum of \|a_k\| (t_{k+1} - t_k) up to COMPLETE (+), m/s |
@@ -45,8 +46,10 @@ late, stopped early or dropped under load) is reported as incomplete, and a miss
 a success from it.
 
 (+) the flight ends at the COMPLETE instant (the graph holds at the dock until it is
-stopped); without a COMPLETE status, at the last odometry sample. Collisions, clearance and
-the dock distance use every sample.
+stopped); without a COMPLETE status, at the last odometry sample. The dock is the first pose
+of the targets; `dock_distance_m` is taken at the sample the COMPLETE status answered (the one
+the planner's capture rule judged), so the live outcome and the bag judge the same sample.
+Collisions and clearance use every sample.
 (*) the COMPLETE status' `odom_stamp` value (integer ns), else its header stamp; a mission
 that never completes is timed to its last odometry sample. (**) p99: 99th percentile, linear
 interpolation between samples (numpy's default).
@@ -305,6 +308,29 @@ def _coverage(what: str, stamps: np.ndarray, start: float, end: float,
     return out
 
 
+def failed_criteria(metrics: Mapping) -> list[str]:
+    """Why ``metrics`` (of :func:`metrics_from_recording`) say no success, one phrase each."""
+    out = []
+    total, visited = metrics.get('targets_total') or 0, metrics.get('targets_visited') or 0
+    if total <= 0:
+        out.append('no targets in the recording')
+    elif visited < total:
+        out.append(f'{visited} of {total} targets visited')
+    if not metrics.get('returned_to_dock'):
+        distance, capture = metrics.get('dock_distance_m'), metrics.get('capture_radius_m')
+        if distance is None or capture is None:
+            out.append('not back at the dock (no dock or capture radius in the recording)')
+        else:
+            out.append(f'not back at the dock ({distance:.3f} m from it at the end, capture '
+                       f'radius {capture:g} m, final state {metrics.get("final_state")})')
+    if metrics.get('collisions'):
+        out.append(f'{metrics["collisions"]} odometry samples inside an obstacle')
+    problems = metrics.get('recording_problems') or []
+    if problems:
+        out.append(f'the recording is incomplete ({problems[0]})')
+    return out
+
+
 def compute_metrics(bag_dir: str | os.PathLike, topics: TopicNames | None = None) -> dict:
     """Return the mission metrics of a recording (see the module docstring for definitions)."""
     return metrics_from_recording(load_recording(bag_dir, topics), str(bag_dir))
@@ -339,10 +365,6 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>',
     if capture is not None and len(rec.targets):
         d = np.linalg.norm(rec.odom_p[:, None, :] - rec.targets[None], axis=2)
         reached = int(np.count_nonzero(np.min(d, axis=0) <= capture))
-    dock_distance = (float(np.linalg.norm(rec.odom_p[-1] - rec.dock))
-                     if rec.dock is not None else None)
-    returned = bool(final_state == STATE_COMPLETE and capture is not None
-                    and dock_distance is not None and dock_distance <= capture)
 
     # Time: first command -> first COMPLETE status (else the last odometry sample).
     t_start = float(rec.cmd_t[0]) if len(rec.cmd_t) else float(rec.odom_t[0])
@@ -353,6 +375,17 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>',
         log_end = complete.log_ns
     else:
         t_end, log_end = float(rec.odom_t[-1]), int(rec.odom_log_ns[-1])
+
+    # At the dock: judged on the sample the planner judged (the COMPLETE status answers it),
+    # as the capture rule did live; what the chaser did while held there until the graph was
+    # stopped is dock_distance_last_m.
+    k_end = max(int(np.searchsorted(rec.odom_t, t_end + STAMP_MATCH_S, side='right')) - 1, 0)
+    dock_distance = dock_distance_last = None
+    if rec.dock is not None:
+        dock_distance = float(np.linalg.norm(rec.odom_p[k_end] - rec.dock))
+        dock_distance_last = float(np.linalg.norm(rec.odom_p[-1] - rec.dock))
+    returned = bool(final_state == STATE_COMPLETE and capture is not None
+                    and dock_distance is not None and dock_distance <= capture)
     mission_time = max(0.0, t_end - t_start)
     wall_time = max(0, log_end - log_start) / NS_PER_S
 
@@ -380,6 +413,7 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>',
         'targets_reached_odom': reached,
         'returned_to_dock': returned,
         'dock_distance_m': dock_distance,
+        'dock_distance_last_m': dock_distance_last,
         'capture_radius_m': capture,
         'collisions': collisions,
         'min_clearance_m': min_clearance,

@@ -17,6 +17,7 @@ MISSION_ROWS = (  # (key, label, unit): the table of format_table
     ('targets_total', 'targets total', ''),
     ('returned_to_dock', 'returned to dock', ''),
     ('dock_distance_m', 'distance to dock at end', 'm'),
+    ('dock_distance_last_m', 'distance to dock when stopped', 'm'),
     ('collisions', 'collisions (samples inside)', ''),
     ('min_clearance_m', 'min clearance', 'm'),
     ('delta_v_mps', 'delta-v', 'm/s'),

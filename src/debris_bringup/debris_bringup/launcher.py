@@ -391,10 +391,11 @@ def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None
     """Compute metrics (and the plots) from the recording; return the exit status.
 
     The exit status is the bag's (the metrics' ``success``). If the live ``outcome`` and the
-    bag disagree (COMPLETE live but not in the bag, or the other way round), one warning line
-    says so and ``metrics.json`` keeps both (``live_outcome``).
+    bag disagree (COMPLETE live but not in the bag, or the other way round; COMPLETE in both
+    but no success from the bag's metrics), one warning line says so and ``metrics.json`` keeps
+    both (``live_outcome``).
     """
-    from debris_analysis.metrics import compute_metrics
+    from debris_analysis.metrics import compute_metrics, failed_criteria
     from debris_analysis.report import format_table, METRICS_FILE
 
     if unfinished_bag(bag_dir):  # the recorder died (and was not restarted): repair it
@@ -439,6 +440,10 @@ def report(run_dir: Path, bag_dir: Path, graph: Graph, topics: TopicNames | None
             print(f'mission: warning: the live outcome was {outcome} but the bag is '
                   f'incomplete, so no success is claimed from it ({len(problems)} problems, '
                   f'first: {problems[0]})', file=sys.stderr, flush=True)
+        elif live_complete and not metrics.get('success'):
+            print(f'mission: warning: the live outcome was {outcome} but the bag\'s metrics '
+                  f'say no success: {"; ".join(failed_criteria(metrics))}', file=sys.stderr,
+                  flush=True)
         metrics['live_outcome'] = outcome
         (run_dir / METRICS_FILE).write_text(json.dumps(metrics, indent=2) + '\n')
     return EXIT_OK if metrics.get('success') else EXIT_FAILED
