@@ -41,6 +41,10 @@ BYTE_STREAMS = [
     ('deep_nesting', b'[' * 5000 + b']' * 5000, f'nested deeper than {MAX_DEPTH} levels'),
     ('huge_integer', b'dock: [' + b'9' * 5000 + b', 0.0]\n', 'not a valid'),
     ('bad_timestamp', b'dock: 2001-13-01\n', 'not a valid'),
+    ('duplicate_key', b'dock: [0.0, 0.0]\ntargets: []\ndock: [1.0, 0.0]\n',
+     "not valid YAML (line 3): duplicate key 'dock' (first on line 1)"),
+    ('duplicate_nested_key', b'a:\n  b: 1\n  c: 2\n  b: 3\n',
+     "not valid YAML (line 4): duplicate key 'b' (first on line 2)"),
 ]
 
 

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from debris_analysis.recording import TopicNames
-from debris_core.config import ConfigError
+from debris_core.config import ConfigError, key_name
 from debris_core import topics
 from debris_core.ros.remap import parse_remap_rule
 from debris_core.world import load_world
@@ -79,7 +79,7 @@ def load_params(path: Path) -> dict:
         raise UserError(f'{path}: must map node names to {{ros__parameters: ...}}')
     for section, body in data.items():
         if section not in KNOWN_SECTIONS:
-            raise UserError(f'{path}: {section}: unknown node name '
+            raise UserError(f'{path}: {key_name(section)}: unknown node name '
                             f'(known: {", ".join(sorted(KNOWN_SECTIONS))})')
         if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
             raise UserError(f'{path}: {section}: must contain exactly ros__parameters')

@@ -31,6 +31,14 @@ class ConfigError(ValueError):
     """A mistake in the user's configuration (a file, a parameter): one line, exit status 2."""
 
 
+def key_name(key: Any) -> str:
+    """A key of a user's file as a one-line message names it: as written if it is a printable
+    string without surrounding blanks, else its ``repr`` (a key may hold a newline)."""
+    if isinstance(key, str) and key and key.isprintable() and key.strip() == key:
+        return key
+    return repr(key)
+
+
 @dataclasses.dataclass(frozen=True)
 class SettingInfo:
     """What a configuration field declares beyond its default."""
@@ -204,7 +212,7 @@ def from_mapping(cls: Type[T], data: Mapping[str, Any], where: str = '') -> T:
     values: dict[tuple[str, ...], Any] = {}
     for name, value in _flatten(data):
         if name not in known:
-            raise ConfigError(f'{where}{name}: unknown parameter (typo? known: '
+            raise ConfigError(f'{where}{key_name(name)}: unknown parameter (typo? known: '
                               f'{", ".join(sorted(known))})')
         values[known[name].path] = value
     return build(cls, values, where)

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from debris_core.checks import is_frame_id
-from debris_core.config import ConfigError
+from debris_core.config import ConfigError, key_name
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.limits import MAX_COORDINATE_M, MAX_RADIUS_M, MIN_RADIUS_M, MIN_SEPARATION_M
 from debris_core.yaml_input import load_yaml_file
@@ -84,7 +84,8 @@ def parse_world(data: Any, source: str = '<world>') -> World:
         raise fail('<top level>', 'must be a mapping with keys dock, targets, obstacles')
     unknown = sorted(set(map(str, data)) - TOP_LEVEL_KEYS)
     if unknown:
-        raise fail(unknown[0], f'unknown key (allowed: {", ".join(sorted(TOP_LEVEL_KEYS))})')
+        raise fail(key_name(unknown[0]),
+                   f'unknown key (allowed: {", ".join(sorted(TOP_LEVEL_KEYS))})')
     for key in sorted(REQUIRED_KEYS):
         if key not in data:
             raise fail(key, 'missing required key')
@@ -162,7 +163,7 @@ def _check_keys(item: Any, field: str, allowed: set, required: set, fail) -> Non
         raise fail(field, f'must be a mapping with keys {", ".join(sorted(allowed))}')
     unknown = sorted(set(map(str, item)) - allowed)
     if unknown:
-        raise fail(f'{field}.{unknown[0]}',
+        raise fail(f'{field}.{key_name(unknown[0])}',
                    f'unknown key (allowed: {", ".join(sorted(allowed))})')
     for key in sorted(required):
         if key not in item:

@@ -17,6 +17,8 @@ naming the file and what is wrong:
   impossible;
 * nested deeper than :data:`MAX_DEPTH` collections: refused while composing (no Python
   recursion limit is reached);
+* a key twice in one mapping (YAML requires unique keys; PyYAML would keep the last value
+  silently): refused, naming the key and both lines;
 * a scalar no Python value can hold (an integer of more than 4300 digits, a timestamp of
   month 13): the constructor's reason.
 
@@ -29,6 +31,7 @@ from typing import Any
 
 import yaml
 from yaml.composer import ComposerError
+from yaml.constructor import ConstructorError
 
 from debris_core.config import ConfigError
 
@@ -57,6 +60,23 @@ class _StrictLoader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        if isinstance(node, yaml.MappingNode):
+            first_line: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    seen = key in first_line
+                except TypeError:  # unhashable: the base constructor says so
+                    continue
+                if seen:
+                    raise ConstructorError(
+                        None, None, f'duplicate key {key!r} (first on line '
+                        f'{first_line[key]}): a key appears once per mapping',
+                        key_node.start_mark)
+                first_line[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
 
 
 def load_yaml_file(path: str | Path, what: str) -> Any:

@@ -45,7 +45,7 @@ from debris_analysis.metrics import median_p99, metrics_from_recording
 from debris_analysis.recording import Recording, StatusSample
 from debris_bringup.config_files import config_file, MISSION_PARAMS
 from debris_core.checks import is_positive_real
-from debris_core.config import ConfigError, from_mapping
+from debris_core.config import ConfigError, from_mapping, key_name
 from debris_core.geometry import as_xyz
 from debris_core.status import MissionStatus
 from debris_core.supervisor import LegPlan, LegPlanner, MissionSupervisor
@@ -112,7 +112,7 @@ def load_mission_params(path: str | Path | None = None) -> MissionParams:
     sections = {}
     for name, body in data.items():
         if name not in NODE_SECTIONS + OTHER_SECTIONS:
-            raise ConfigError(f'{path}: {name}: unknown node name (known: '
+            raise ConfigError(f'{path}: {key_name(name)}: unknown node name (known: '
                               f'{", ".join(NODE_SECTIONS + OTHER_SECTIONS)})')
         params = body.get('ros__parameters') if isinstance(body, Mapping) else None
         if not isinstance(params, Mapping) or set(body) != {'ros__parameters'}:
