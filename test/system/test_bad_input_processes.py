@@ -70,9 +70,10 @@ def test_launcher_absurd_node_parameter_is_the_nodes_one_line(tmp_path):
                          tmp_path)
     # the planner and the queue (its tsp_obstacle costs) both take the apf section: the
     # launcher names whichever refuses it first
-    assert_one_line(code, out, err, 'mission: error: ', ': error: parameter '
+    assert_one_line(code, out, err, 'mission: error: ', ': parameter '
                     'apf.goal_scaling_exponent: must be in [1, 16]')
-    assert err.startswith(('mission: error: apf_planner: ', 'mission: error: debris_queue: '))
+    assert err.startswith((f'mission: error: {params}: apf_planner: ',
+                           f'mission: error: {params}: debris_queue: '))
     log = (tmp_path / 'run' / 'logs' / 'apf_planner.log').read_text()
     assert 'Traceback' not in log
 

@@ -265,8 +265,19 @@ def test_killed_simulator_refuses_to_restart_mid_mission_and_the_run_ends_cleanl
 
 def test_killed_recorder_continues_its_bag_and_the_mission_completes(tmp_path, ros_domain):
     killed = {}
+    log = tmp_path / 'run' / 'logs' / 'recorder.log'
+
+    def restarted_recorder_records(_watcher: Watcher) -> bool:
+        # both processes write the log: the second 'recording to' is the restarted one's, its
+        # subscriptions made. Until then the simulator is frozen: the lockstep mission cannot
+        # end before the restarted recorder hears it (seen under load: a bag ending with the
+        # latched COMPLETE but without the odometry of the end, so no dock in it).
+        return log.read_text().count('recording to ') >= 2
+
     code, run_dir, output = fly(tmp_path, ros_domain,
-                                kill_when_first_target_visited('recorder', killed),
+                                kill_when_first_target_visited('recorder', killed,
+                                                               then=restarted_recorder_records,
+                                                               freeze='chaser_sim'),
                                 '--respawn', 'recorder',
                                 recorder={'chunk_size_bytes': RECORDER_CHUNK_BYTES})
     assert_completed_with_losses(code, run_dir, output)

@@ -282,3 +282,13 @@ def test_fuzz_odometry_and_commands(p, v, dim):
     except ValueError:
         return
     assert np.all(np.isfinite(u)) and u.shape == (dim,)
+
+
+@pytest.mark.parametrize('content', [b'[]\n', b'false\n', b'0\n', b'""\n', b'[apf_planner]\n'])
+def test_a_parameter_file_that_is_not_a_mapping_is_one_line(tmp_path, content):
+    """An empty list or a false scalar is no file of overrides (only an empty file is)."""
+    for loader, error in ((load_params, UserError), (load_mission_params, ConfigError)):
+        path = write(tmp_path / 'params.yaml', content)
+        with pytest.raises(error) as err:
+            loader(path)
+        assert 'must map node names to {ros__parameters: ...}' in one_line(err.value, path)

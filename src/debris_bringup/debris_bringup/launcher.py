@@ -336,8 +336,10 @@ def supervise(args: argparse.Namespace, graph: Graph, monitor: StatusMonitor, si
             view_pending = not announce_view(graph.logs)
         for name, code in graph.dead():
             detail = graph.last_line(name)
-            if code == EXIT_BAD_INPUT:
-                raise UserError(detail)
+            if code == EXIT_BAD_INPUT:  # the node refused its parameters: name the file
+                prefix = f'{name}: error: '
+                reason = detail[len(prefix):] if detail.startswith(prefix) else detail
+                raise UserError(f'{args.params}: {name}: {reason}')
             if (name in args.respawn and code != EXIT_REFUSED
                     and graph.respawns.get(name, 0) < MAX_RESPAWNS):
                 print(f'  {name} exited with status {code}: restarting it '

@@ -72,7 +72,8 @@ class UserError(ConfigError):
 def load_params(path: Path) -> dict:
     """Read a ``node_name: ros__parameters:`` YAML file and check its structure."""
     try:
-        data = load_yaml_file(path, 'parameter file') or {}
+        data = load_yaml_file(path, 'parameter file')
+        data = {} if data is None else data
     except ConfigError as exc:
         raise UserError(str(exc)) from None
     if not isinstance(data, dict):

@@ -106,7 +106,8 @@ def load_mission_params(path: str | Path | None = None) -> MissionParams:
     naming the file, node and parameter), values are checked by the node dataclasses.
     """
     path = Path(path) if path is not None else config_file(MISSION_PARAMS)
-    data = load_yaml_file(path, 'parameter file') or {}
+    data = load_yaml_file(path, 'parameter file')
+    data = {} if data is None else data
     if not isinstance(data, Mapping):
         raise ConfigError(f'{path}: must map node names to {{ros__parameters: ...}}')
     sections = {}
