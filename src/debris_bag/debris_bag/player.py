@@ -17,8 +17,10 @@ plan topics (``/debris/targets``, ``/debris/obstacles``, ``/planner/path``,
 ``/mission/status``; plus the recorded ``/clock`` unless ``clock_hz``) into a live NMPC node
 and record what it answers (``/chaser/accel_cmd`` and ``/nmpc/status``, or
 ``record_topics``), with the QoS adaptation of the recorder, together with the replayed
-inputs into a new bag. It waits for a subscriber of the odometry before playing and
-``settle_s`` (wall) after the last message for the last answers. The comparison of the new
+inputs into a new bag. Before playing it waits for a subscriber of the odometry and then
+until its answer subscriptions matched the publishers the graph has on their topics (an
+answer sent before the match would be lost: seen under load, the first command missing);
+after the last message it waits ``settle_s`` (wall) for the last answers. The comparison of the new
 commands with the recorded ones is :mod:`debris_analysis.regression` (``regress``).
 
 :meth:`Player.run` plays in the calling thread; someone else must spin the node (its
@@ -36,6 +38,7 @@ import time
 from mcap.reader import make_reader
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 
 from debris_core import topics
@@ -215,6 +218,7 @@ class Player(Node):
                           if options.clock_hz > 0 else None)
         self.published = 0
         self.recorder: BagWriter | None = None
+        self.answer_subscriptions: dict[str, Subscription] = {}  # topic -> raw answers
         self._lock = threading.Lock()            # the BagWriter is written from two threads
         self._stop_requested = False
         if options.odom_only_out is not None:
@@ -265,9 +269,23 @@ class Player(Node):
             profiles = publisher_profiles(self, name, type_name)
             with self._lock:
                 self.recorder.add_topic(name, type_name, [qos_record(p) for p in profiles])
-            self.create_subscription(
+            self.answer_subscriptions[name] = self.create_subscription(
                 message_class(type_name), name, functools.partial(self._on_answer, name),
                 subscription_qos(profiles), raw=True)
+
+    def wait_for_answer_publishers(self) -> None:
+        """Block until every answer subscription matched the publishers the graph has on its
+        topic (a first answer sent before the match would be lost); ValueError if not."""
+        deadline = time.monotonic() + self.options.wait_timeout_s
+        while self.running():
+            missing = [name for name, sub in self.answer_subscriptions.items()
+                       if sub.get_publisher_count() < self.count_publishers(name)]
+            if not missing:
+                return
+            if time.monotonic() > deadline:
+                raise ValueError(f'the publishers of {", ".join(missing)} did not match the '
+                                 f'recording within {self.options.wait_timeout_s:g} s')
+            time.sleep(POLL_S)
 
     def _on_answer(self, topic: str, data: bytes, info: dict) -> None:
         log_ns, publish_ns, _ = message_times(info)
@@ -384,6 +402,7 @@ class Player(Node):
         if options.odom_only_out is not None:
             self.wait_for_subscribers([topics.ODOM_TOPIC])
             self.start_recording()
+            self.wait_for_answer_publishers()
         elif options.wait_for_subscribers:
             self.wait_for_subscribers(list(self.played))
         if options.delay_s > 0:
