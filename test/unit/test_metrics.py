@@ -585,3 +585,18 @@ def test_the_launcher_says_in_one_line_when_a_live_complete_is_no_success_in_the
                       "obstacle")
     metrics = json.loads((tmp_path / 'metrics.json').read_text())
     assert metrics['live_outcome'] == 'COMPLETE' and metrics['success'] is False
+
+
+def test_a_bag_that_lost_the_complete_sample_judges_the_dock_on_the_hold_after_it(tmp_path):
+    """The recorder fell behind: the sample COMPLETE answered is not in the bag (incomplete),
+    the samples before it are on the way in, the ones after it the hold at the dock."""
+    t_end = (len(square_samples()[0]) - 1) * STEP
+    events = [e for e in square_events()
+              if not (e[1] == '/chaser/odom' and abs(e[0] - log_ns(t_end)) < 1000)]
+    for k in (1, 2):
+        t = t_end + k * STEP
+        events.append((log_ns(t), '/chaser/odom', odom(t, (0.01 * k, 0.0, 0.0), (0.0, 0.0, 0.0))))
+    m = compute_metrics(write_mission(tmp_path / 'lost', events))
+    assert m['returned_to_dock'] is True and m['dock_distance_m'] == pytest.approx(0.01)
+    assert m['dock_distance_last_m'] == pytest.approx(0.02)
+    assert m['success'] is False and m['recording_complete'] is False   # the loss is reported

@@ -48,7 +48,8 @@ a success from it.
 (+) the flight ends at the COMPLETE instant (the graph holds at the dock until it is
 stopped); without a COMPLETE status, at the last odometry sample. The dock is the first pose
 of the targets; `dock_distance_m` is taken at the sample the COMPLETE status answered (the one
-the planner's capture rule judged), so the live outcome and the bag judge the same sample.
+the planner's capture rule judged), so the live outcome and the bag judge the same sample (a
+bag that lost it: the first sample after it, the hold at the dock; it is incomplete then).
 Collisions and clearance use every sample.
 (*) the COMPLETE status' `odom_stamp` value (integer ns), else its header stamp; a mission
 that never completes is timed to its last odometry sample. (**) p99: 99th percentile, linear
@@ -377,9 +378,10 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>',
         t_end, log_end = float(rec.odom_t[-1]), int(rec.odom_log_ns[-1])
 
     # At the dock: judged on the sample the planner judged (the COMPLETE status answers it),
-    # as the capture rule did live; what the chaser did while held there until the graph was
-    # stopped is dock_distance_last_m.
-    k_end = max(int(np.searchsorted(rec.odom_t, t_end + STAMP_MATCH_S, side='right')) - 1, 0)
+    # as the capture rule did live; if the bag lost that sample (then it is incomplete), on the
+    # first one after it (the hold at the dock), else the last one. What the chaser did while
+    # held there until the graph was stopped is dock_distance_last_m.
+    k_end = min(int(np.searchsorted(rec.odom_t, t_end - STAMP_MATCH_S)), len(rec.odom_t) - 1)
     dock_distance = dock_distance_last = None
     if rec.dock is not None:
         dock_distance = float(np.linalg.norm(rec.odom_p[k_end] - rec.dock))
