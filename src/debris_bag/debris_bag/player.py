@@ -34,6 +34,7 @@ import functools
 import math
 import threading
 import time
+from typing import Callable
 
 from mcap.reader import make_reader
 from rclpy.duration import Duration
@@ -276,16 +277,11 @@ class Player(Node):
     def wait_for_answer_publishers(self) -> None:
         """Block until every answer subscription matched the publishers the graph has on its
         topic (a first answer sent before the match would be lost); ValueError if not."""
-        deadline = time.monotonic() + self.options.wait_timeout_s
-        while self.running():
-            missing = [name for name, sub in self.answer_subscriptions.items()
-                       if sub.get_publisher_count() < self.count_publishers(name)]
-            if not missing:
-                return
-            if time.monotonic() > deadline:
-                raise ValueError(f'the publishers of {", ".join(missing)} did not match the '
-                                 f'recording within {self.options.wait_timeout_s:g} s')
-            time.sleep(POLL_S)
+        self._wait_until_none_missing(
+            lambda: [name for name, sub in self.answer_subscriptions.items()
+                     if sub.get_publisher_count() < self.count_publishers(name)],
+            lambda missing: f'the publishers of {", ".join(missing)} did not match the '
+                            f'recording')
 
     def _on_answer(self, topic: str, data: bytes, info: dict) -> None:
         log_ns, publish_ns, _ = message_times(info)
@@ -314,15 +310,22 @@ class Player(Node):
 
     def wait_for_subscribers(self, names: list[str]) -> None:
         """Block until each named bag topic's publisher has a subscriber; ValueError if not."""
+        self._wait_until_none_missing(
+            lambda: [n for n in names if self.publishers_by_topic[n].get_subscription_count()
+                     == 0],
+            lambda missing: f'no subscriber on {", ".join(self.played[n] for n in missing)}')
+
+    def _wait_until_none_missing(self, missing: Callable[[], list[str]],
+                                 failure: Callable[[list[str]], str]) -> None:
+        """Poll ``missing()`` until it is empty; ValueError ``failure(missing) within T s``
+        after ``--wait-timeout`` s. Returns early after :meth:`request_stop`."""
         deadline = time.monotonic() + self.options.wait_timeout_s
         while self.running():
-            missing = [n for n in names if self.publishers_by_topic[n].get_subscription_count()
-                       == 0]
-            if not missing:
+            left = missing()
+            if not left:
                 return
             if time.monotonic() > deadline:
-                raise ValueError(f'no subscriber on {", ".join(self.played[n] for n in missing)}'
-                                 f' within {self.options.wait_timeout_s:g} s')
+                raise ValueError(f'{failure(left)} within {self.options.wait_timeout_s:g} s')
             time.sleep(POLL_S)
 
     def _sleep_until(self, wall_ns: int, t0_wall: int, t0_bag: int, clock: list) -> bool:
