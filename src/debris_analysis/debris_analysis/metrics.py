@@ -310,7 +310,11 @@ def _coverage(what: str, stamps: np.ndarray, start: float, end: float,
 
 
 def failed_criteria(metrics: Mapping) -> list[str]:
-    """Why ``metrics`` (of :func:`metrics_from_recording`) say no success, one phrase each."""
+    """Why ``metrics`` (of :func:`metrics_from_recording`) say no success, one phrase each.
+
+    The success rule itself: ``success`` is True exactly when this is empty (all targets
+    visited, back at the dock, no collision, a complete recording).
+    """
     out = []
     total, visited = metrics.get('targets_total') or 0, metrics.get('targets_visited') or 0
     if total <= 0:
@@ -403,10 +407,8 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>',
     fallbacks = sum(1 for s in rec.nmpc
                     if str(s.values.get('fallback', '')).strip().lower() not in NO_FALLBACK)
     problems = recording_problems(rec, t_end) if check_recording else []
-    success = bool(targets_total > 0 and targets_visited >= targets_total and returned
-                   and collisions == 0 and not problems)
-    return {
-        'success': success,
+    metrics = {
+        'success': False,  # below: no criterion failed (failed_criteria, the one rule)
         'recording_complete': not problems,
         'recording_problems': problems,
         'final_state': final_state,
@@ -443,3 +445,5 @@ def metrics_from_recording(rec: Recording, source: str = '<recording>',
             'total_curvature_rad': total_curvature(flight.odom_p),
         },
     }
+    metrics['success'] = not failed_criteria(metrics)
+    return metrics
