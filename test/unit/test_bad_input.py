@@ -13,7 +13,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from chaser_sim.params import SimParams
 from debris_bag.metadata import read_metadata
-from debris_bringup.params import load_params, UserError
+from debris_bringup.params import check_mode_params, DERIVED, load_params, UserError
 from debris_core.config import ConfigError
 from debris_core.limits import MAX_COORDINATE_M, MAX_RADIUS_M
 from debris_core.odometry import OdometryInput
@@ -157,6 +157,36 @@ def test_the_mission_file_refuses_absurd_gains_and_times(tmp_path, repo):
         with pytest.raises(ConfigError) as err:
             load_mission_params(path)
         assert key in str(err.value) and '\n' not in str(err.value)
+
+
+DERIVED_CASES = [(node, key) for node, keys in DERIVED.items() for key in keys]
+
+
+@pytest.mark.parametrize('node, key', DERIVED_CASES + [('/**', 'dim'), ('/**', 'output_dir')])
+def test_a_parameter_the_run_sets_is_refused_not_overwritten(tmp_path, node, key):
+    """dim, the simulator's start, world_file, the bag folder: set by the run, never by the file
+    (the run would overwrite the file's value without a word); one line from the launcher's
+    rules and the same line from the headless loop's reader (one copy of the rules)."""
+    path = tmp_path / 'mission.yaml'
+    path.write_text(yaml.safe_dump({node: {'ros__parameters': {key: [1.0, 2.0]}}}))
+    user = load_params(path)
+    with pytest.raises(UserError) as launcher:
+        check_mode_params(path, user, simulator=True)
+    with pytest.raises(ConfigError) as headless:
+        load_mission_params(path)
+    line = one_line(launcher.value, path)
+    assert f'{node}: {key} is set by the run from ' in line and 'remove it' in line
+    assert str(headless.value) == line
+
+
+def test_the_installed_parameter_files_set_nothing_the_run_sets():
+    from debris_bringup.config_files import config_file
+    folder = config_file('mission.yaml').parent
+    param_files = [p for p in sorted(folder.glob('*.yaml'))
+                   if 'ros__parameters' in p.read_text(encoding='utf-8')]
+    assert {'mission.yaml', 'flight_computer.yaml'} <= {p.name for p in param_files}
+    for path in param_files:
+        check_mode_params(path, load_params(path), simulator=path.name != 'flight_computer.yaml')
 
 
 # -- fuzz: the file parsers ---------------------------------------------------------------

@@ -4,7 +4,8 @@ launch file (no processes here).
 What nodes a run starts and in which order, which parameter-file sections exist, what the
 launcher derives from the world file and the mode (dimension, the simulator's initial state,
 ``use_sim_time``, the start gates), the topic remapping rules and the one-thread environment
-of every node.
+of every node. No rclpy at import (the headless loop reads parameter files with the rules
+here); the two checks that need rclpy's name validation import it where they run.
 """
 from __future__ import annotations
 
@@ -16,10 +17,8 @@ from pathlib import Path
 from debris_analysis.recording import TopicNames
 from debris_core.config import ConfigError, key_name
 from debris_core import topics
-from debris_core.ros.remap import parse_remap_rule
 from debris_core.world import load_world
 from debris_core.yaml_input import load_yaml_file
-from rclpy.validate_namespace import validate_namespace
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -41,6 +40,19 @@ VIEWER = ('debris_viz', 'live_view', 'live_view')
 SIM_TIME_NODES = ('debris_queue', 'apf_planner', 'nmpc_controller')
 
 KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], VIEWER[2], '/**'}
+WILDCARD = '/**'  # a section every node reads (below its own section)
+
+# Node parameters a run sets itself, and from what: a parameter file that sets one is refused
+# (the run would overwrite it), naming what sets it. use_sim_time: every node, the clock mode.
+DERIVED = {
+    'chaser_sim': {'dim': 'the world file', 'initial_position': "the world file's dock",
+                   'initial_velocity': 'the launcher (at rest at the dock)'},
+    'debris_queue': {'dim': 'the world file', 'world_file': '--world'},
+    'apf_planner': {'dim': 'the world file'},
+    'nmpc_controller': {'dim': 'the world file'},
+    'recorder': {'output_dir': '--out (the run folder)',
+                 'resume': 'the launcher (a restarted recorder resumes its bag)'},
+}
 
 # Nothing published before the recorder hears it: the publishers of the graph's streams
 # await it by name (their start gates await the contract's consumers anyway).
@@ -92,6 +104,8 @@ def load_params(path: Path) -> dict:
 
 def parse_remaps(rules: list[str]) -> dict[str, str]:
     """Parse ``--remap FROM:=TO`` rules (absolute topic names; FROM a contract topic)."""
+    from debris_core.ros.remap import parse_remap_rule  # rclpy: only where it is used
+
     remaps: dict[str, str] = {}
     for rule in rules:
         try:
@@ -128,6 +142,8 @@ def topic_names(remaps: dict[str, str], namespace: str = '/') -> TopicNames:
 
 def check_namespace(namespace: str) -> str:
     """The run's namespace: '/' or an absolute ROS namespace (one-line UserError if not)."""
+    from rclpy.validate_namespace import validate_namespace  # rclpy: only where it is used
+
     try:
         validate_namespace(namespace)
     except Exception as exc:  # rclpy's InvalidNamespaceException (multi-line)
@@ -176,11 +192,22 @@ def graph_nodes(simulator: bool) -> tuple[tuple[str, str, str], ...]:
 
 
 def check_mode_params(path: Path, user: dict, simulator: bool) -> None:
-    """Reject what a parameter file must not set in this mode (one-line UserError)."""
+    """Reject what a parameter file must not set in this mode (one-line UserError).
+
+    The one set of rules of a parameter file's content, for the launcher, the launch file and
+    the headless loop: what the run derives (``DERIVED``, ``use_sim_time``), the planner
+    tuning the queue copies, the simulator's section without a simulator.
+    """
     for name, body in user.items():
         if 'use_sim_time' in body['ros__parameters']:
             raise UserError(f'{path}: {name}: use_sim_time is set by the launcher '
                             f'(--sim-time or --wall-time): remove it from the file')
+        derived = (DERIVED.get(name, {}) if name != WILDCARD
+                   else {k: v for keys in DERIVED.values() for k, v in keys.items()})
+        for key in body['ros__parameters']:
+            if key in derived:
+                raise UserError(f'{path}: {name}: {key} is set by the run from '
+                                f'{derived[key]}: remove it from the file')
     queue = user.get('debris_queue', {}).get('ros__parameters', {})
     if any(key == 'apf' or key.startswith('apf.') for key in queue):
         raise UserError(f'{path}: debris_queue: apf is copied from apf_planner by the '

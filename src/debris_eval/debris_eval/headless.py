@@ -33,7 +33,7 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 import time
-from typing import Mapping, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -44,15 +44,15 @@ from chaser_sim.plant import make_plant
 from debris_analysis.metrics import median_p99, metrics_from_recording
 from debris_analysis.recording import Recording, StatusSample
 from debris_bringup.config_files import config_file, MISSION_PARAMS
+from debris_bringup.params import check_mode_params, load_params, WILDCARD
 from debris_core.checks import is_positive_real
-from debris_core.config import ConfigError, from_mapping, key_name
+from debris_core.config import ConfigError, from_mapping
 from debris_core.geometry import as_xyz
 from debris_core.status import MissionStatus
 from debris_core.supervisor import LegPlan, LegPlanner, MissionSupervisor
 from debris_core.topics import STATE_COMPLETE, STATE_FAILED, STATE_TIMEOUT
 from debris_core.units import NS_PER_S
 from debris_core.world import World
-from debris_core.yaml_input import load_yaml_file
 from debris_queue.ordering import mission_sequence
 from debris_queue.params import QueueParams
 from nmpc_controller.controller import ControlStep, LegController
@@ -63,14 +63,8 @@ from nmpc_controller.solver import NmpcSolver
 TERMINAL_STATES = (STATE_COMPLETE, STATE_FAILED, STATE_TIMEOUT)
 PD_KP = 1.0  # 1/s^2, PD tracker position gain (natural frequency 1 rad/s)
 PD_KD = 2.0  # 1/s, PD tracker velocity gain (critical damping)
-# Sections of a parameter file: the graph nodes' (read) and the recorder's (not used here).
+# The graph nodes' sections of a parameter file (the recorder's and the view's are not read).
 NODE_SECTIONS = ('chaser_sim', 'debris_queue', 'apf_planner', 'nmpc_controller')
-OTHER_SECTIONS = ('recorder', 'live_view')
-# Node parameters the launcher derives from the world and the run (a parameter file that sets
-# them is refused by the launcher; the headless loop takes them from the world too).
-DERIVED = {'chaser_sim': ('dim', 'initial_position', 'initial_velocity'),
-           'debris_queue': ('dim', 'world_file'), 'apf_planner': ('dim',),
-           'nmpc_controller': ('dim',)}
 
 
 @dataclass(frozen=True)
@@ -106,30 +100,14 @@ def load_mission_params(path: str | Path | None = None) -> MissionParams:
     naming the file, node and parameter), values are checked by the node dataclasses.
     """
     path = Path(path) if path is not None else config_file(MISSION_PARAMS)
-    data = load_yaml_file(path, 'parameter file')
-    data = {} if data is None else data
-    if not isinstance(data, Mapping):
-        raise ConfigError(f'{path}: must map node names to {{ros__parameters: ...}}')
-    sections = {}
-    for name, body in data.items():
-        if name not in NODE_SECTIONS + OTHER_SECTIONS:
-            raise ConfigError(f'{path}: {key_name(name)}: unknown node name (known: '
-                              f'{", ".join(NODE_SECTIONS + OTHER_SECTIONS)})')
-        params = body.get('ros__parameters') if isinstance(body, Mapping) else None
-        if not isinstance(params, Mapping) or set(body) != {'ros__parameters'}:
-            raise ConfigError(f'{path}: {name}: must contain exactly ros__parameters: '
-                              f'{{name: value}}')
-        for key in DERIVED.get(name, ()):
-            if key in params:
-                raise ConfigError(f'{path}: {name}: {key} is derived from the world file: '
-                                  f'remove it from the file')
-        sections[name] = dict(params)
+    user = load_params(path)  # the launcher's reader and rules: one copy of them
+    check_mode_params(path, user, simulator=True)
+    common = user.get(WILDCARD, {}).get('ros__parameters', {})  # below each node's own
+    sections = {name: {**common, **user.get(name, {}).get('ros__parameters', {})}
+                for name in NODE_SECTIONS}
     planner = from_mapping(PlannerParams, sections.get('apf_planner', {}),
                            f'{path}: apf_planner: ')
     queue_section = dict(sections.get('debris_queue', {}), world_file='<headless>')
-    if 'apf' in queue_section or any(k.startswith('apf.') for k in queue_section):
-        raise ConfigError(f'{path}: debris_queue: apf is copied from apf_planner (one planner '
-                          f'tuning for the legs and the tsp_obstacle costs): remove it')
     queue = dataclasses.replace(
         from_mapping(QueueParams, queue_section, f'{path}: debris_queue: '), apf=planner.apf)
     return MissionParams(
