@@ -54,6 +54,7 @@ nmpc_controller:
     sync_timeout_s: 5.0       # s wall: after this without a planner status, keep the last leg
     odom_reliability: best_effort  # hears best-effort and reliable odometry publishers
     odom_timeout_s: 0.5       # s: older odometry -> brake, then hold zero thrust
+    delay_compensation_max_s: 0.5  # s: odometry this late is predicted to now (last command held)
     max_position_m: 1000.0    # m, as the planner
     max_speed_mps: 5.0        # m/s, as the planner
     nmpc:

@@ -16,6 +16,15 @@ Two references (``reference``):
   when the tracking error exceeds ``trajectory.replan_error_m``; if it cannot be solved the
   leg falls back to path following (counted).
 * ``path``: the paper's path following (:class:`~nmpc_controller.reference.PathReference`).
+
+Measurement delay (free-running graphs, a flight computer): the command of a step acts from
+the step's time on, not from the odometry's stamp. With ``delay_compensation_max_s`` > 0 and
+the step's time ``now_ns`` given, the (filtered) state is predicted from the stamp to
+``now_ns`` with the prediction model and the last command held (what acted over that
+interval), and the reference is taken at ``now_ns``. Older samples (a clock offset between
+the flight computer and this node, or a stall) and samples stamped ahead of ``now_ns`` are
+used as sampled and counted (``delay_not_compensated``); in lockstep ``now_ns`` equals the
+stamp and nothing changes.
 """
 from __future__ import annotations
 
@@ -53,6 +62,8 @@ class ControlStep:
     """Command (dim,), m/s^2, finite and inside the box."""
     result: NmpcResult | None
     """The solver's result (None for controllers without one)."""
+    state_delay_s: float = 0.0
+    """s, the state was predicted over this time from the sample to the step (0: as sampled)."""
 
     def status(self, latency_ms: float, sync_wait_ms: float,
                seq: int = 0) -> NmpcStatus | None:
@@ -75,7 +86,8 @@ class LegController:
     def __init__(self, config: NmpcConfig, dim: int, v_cruise_mps: float, a_ref_mps2: float,
                  solver: NmpcSolver | None = None, reference: str = REFERENCE_PATH,
                  trajectory: TrajectoryConfig | None = None,
-                 estimator: EstimatorConfig | None = None) -> None:
+                 estimator: EstimatorConfig | None = None,
+                 delay_compensation_max_s: float = 0.0) -> None:
         if reference not in REFERENCES:
             raise ValueError(f'reference must be one of {REFERENCES}, got {reference!r}')
         self.config = config
@@ -87,7 +99,10 @@ class LegController:
         self.trajectory_config = trajectory if trajectory is not None else TrajectoryConfig()
         self.trajectory: TrajectoryReference | None = None  # the leg's, fuel_optimal mode
         self.counters = {'trajectories': 0, 'trajectory_replans': 0,
-                         'trajectory_failures': 0}
+                         'trajectory_failures': 0, 'delay_compensated': 0,
+                         'delay_not_compensated': 0}
+        self.delay_compensation_max_s = 0.0
+        self.set_delay_compensation(delay_compensation_max_s)
         self.last_trajectory_error = ''
         self._stale_reference = False  # rebuild the reference of the current leg from here
         # the input stage: the odometry filtered on the prediction model (None: raw odometry)
@@ -139,12 +154,27 @@ class LegController:
         """True if a sample at ``stamp_ns`` starts a new control period (else already answered)."""
         return self.last_cmd_stamp_ns is None or stamp_ns >= self.last_cmd_stamp_ns + self._due_ns
 
-    def step(self, stamp_ns: int, x: np.ndarray) -> ControlStep:
-        """The command answering the odometry ``x = [p, v]`` (m, m/s) sampled at ``stamp_ns``."""
+    def set_delay_compensation(self, max_s: float) -> None:
+        """Predict samples up to ``max_s`` old (s) to the step's time; 0: never (as sampled)."""
+        if not (isinstance(max_s, (int, float)) and np.isfinite(max_s) and max_s >= 0.0):
+            raise ValueError(f'delay_compensation_max_s must be a finite number >= 0 s, '
+                             f'got {max_s!r}')
+        self.delay_compensation_max_s = float(max_s)
+
+    def step(self, stamp_ns: int, x: np.ndarray, now_ns: int | None = None) -> ControlStep:
+        """The command answering the odometry ``x = [p, v]`` (m, m/s) sampled at ``stamp_ns``.
+
+        ``now_ns``: the time the command starts to act (the node's clock at the step; None:
+        the stamp). See the module docstring for the delay compensation.
+        """
         if self.path is None:
             raise RuntimeError('step() needs a leg (adopt_path first)')
         if self.estimator is not None:
             x = self.estimator.update(stamp_ns, x, self.u_prev)
+        t_ns, delay_s = self._compensate(stamp_ns, now_ns)
+        if delay_s > 0.0:
+            a_d, b_d = self.solver.model.discretize(delay_s)
+            x = a_d @ x + b_d @ self.u_prev
         d, cfg = self.dim, self.config
         new_leg = self.path[0] != self._reference_stamp
         rebuild = new_leg or self._stale_reference
@@ -156,9 +186,9 @@ class LegController:
             self.trajectory = None
         u_ref = None
         if self.reference_mode == REFERENCE_FUEL_OPTIMAL:
-            self._update_trajectory(stamp_ns, x, rebuild, new_leg)
+            self._update_trajectory(t_ns, x, rebuild, new_leg)
         if self.trajectory is not None:
-            ref_pos, ref_vel, u_ref = self.trajectory.horizon(stamp_ns, cfg.horizon, cfg.dt)
+            ref_pos, ref_vel, u_ref = self.trajectory.horizon(t_ns, cfg.horizon, cfg.dt)
         else:
             ref_pos, ref_vel = self.reference.horizon(x[:d], cfg.horizon, cfg.dt,
                                                       velocity=x[d:])
@@ -166,7 +196,18 @@ class LegController:
                                    u_ref=u_ref)
         self.u_prev = result.u
         self.last_cmd_stamp_ns = int(stamp_ns)
-        return ControlStep(result.u, result)
+        return ControlStep(result.u, result, delay_s)
+
+    def _compensate(self, stamp_ns: int, now_ns: int | None) -> tuple[int, float]:
+        """The step's time (ns) and the delay (s) the state is predicted over (0: none)."""
+        if now_ns is None or now_ns == stamp_ns or self.delay_compensation_max_s == 0.0:
+            return int(stamp_ns), 0.0
+        delay_s = (now_ns - stamp_ns) / NS_PER_S
+        if 0.0 < delay_s <= self.delay_compensation_max_s:
+            self.counters['delay_compensated'] += 1
+            return int(now_ns), delay_s
+        self.counters['delay_not_compensated'] += 1
+        return int(stamp_ns), 0.0
 
     def _update_trajectory(self, stamp_ns: int, x: np.ndarray, rebuild: bool,
                            new_leg: bool) -> None:

@@ -24,6 +24,9 @@ Faults it survives (each counted, logged and reported on ``/nmpc/status`` and ``
   resumes on the first fresh sample;
 * NaN/Inf or absurd odometry (``max_position_m``, ``max_speed_mps``): rejected, last good
   state kept; no command is ever computed from it and no NaN is ever published;
+* odometry that arrives late (free running, a flight computer): the state is predicted to
+  the node's clock with the last command held, up to ``delay_compensation_max_s``; older or
+  future-stamped samples are used as sampled and counted (``/diagnostics``);
 * odometry time going backwards (a simulator reset): warm start and progress are dropped;
 * a path entering an obstacle: rejected, the previous leg is kept (a path that arrives
   before ``/debris/obstacles`` is held until it can be checked);
@@ -76,7 +79,8 @@ class NmpcNode(Node):
         self.config = p.nmpc
         self.controller = LegController(p.nmpc, p.dim, p.v_cruise_mps, p.a_ref_mps2,
                                         reference=p.reference, trajectory=p.trajectory,
-                                        estimator=p.kalman if p.estimator == 'kalman' else None)
+                                        estimator=p.kalman if p.estimator == 'kalman' else None,
+                                        delay_compensation_max_s=p.delay_compensation_max_s)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.odom: tuple[int, np.ndarray, float] | None = None  # stamp ns, state, wall s
@@ -123,6 +127,7 @@ class NmpcNode(Node):
         """A run-time change of the live parameters: used from the next control step on."""
         self.params = params
         self.controller.set_time_law(params.v_cruise_mps, params.a_ref_mps2, params.trajectory)
+        self.controller.set_delay_compensation(params.delay_compensation_max_s)
         self.get_logger().info(f'parameters changed: v_cruise_mps {params.v_cruise_mps}, '
                                f'a_ref_mps2 {params.a_ref_mps2}')
 
@@ -233,7 +238,7 @@ class NmpcNode(Node):
         if not self._consumers_ready():
             return  # the consumers (plant, recorder) are not matched yet: nothing gets lost
         self.pending = False
-        step = self.controller.step(stamp_ns, x)
+        step = self.controller.step(stamp_ns, x, now_ns=self.get_clock().now().nanoseconds)
         self.cmd_pub.publish(convert.accel_msg(step.u, convert.time_msg_ns(stamp_ns),
                                                self.params.frame_id))
         latency_ms = (time.perf_counter() - wall_in) * 1e3
@@ -333,7 +338,8 @@ class NmpcNode(Node):
         message = 'odometry stale: braking' if stale else (
             'waiting for a path' if self.controller.path is None else 'tracking')
         self.diag_pub.publish(convert.diagnostic_msg(
-            topics.NMPC_DIAGNOSTIC_NAME, level, message, dict(self.counters),
+            topics.NMPC_DIAGNOSTIC_NAME, level, message,
+            {**self.counters, **self.controller.counters},
             self.get_clock().now().to_msg()))
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from debris_core.checks import is_positive_real
+from debris_core.checks import is_finite_real, is_positive_real
 from debris_core.config import ConfigError, setting
 from debris_core.dynamics import SUPPORTED_DIMS
 from debris_core.odometry import OdometryInput
@@ -34,6 +34,10 @@ class ControllerParams:
     """s wall, after this without the planner's answer the last leg is tracked."""
     odom_timeout_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
     """s node time, older odometry: brake on dead reckoning, then hold zero thrust."""
+    delay_compensation_max_s: float = setting(0.5, range=(0.0, 3600.0), dynamic=True)
+    """s node time: odometry up to this old at the control step is predicted to the node's
+    clock with the last command held (the command acts from then on; free-running graphs);
+    older, or stamped ahead of the clock, is used as sampled (counted); 0: off."""
     await_consumers: bool = True
     """The first command waits until the command consumer (the simulator) subscribes, by name
     (false with a flight computer, whose node names are its own) ..."""
@@ -56,6 +60,10 @@ class ControllerParams:
             value = getattr(self, name)
             if not is_positive_real(value):
                 raise ConfigError(f'{name}: must be a finite number > 0, got {value!r}')
+        value = self.delay_compensation_max_s
+        if not is_finite_real(value) or value < 0.0:
+            raise ConfigError(f'delay_compensation_max_s: must be a finite number >= 0 s, '
+                              f'got {value!r}')
         if self.odom_timeout_s <= self.nmpc.dt:
             raise ConfigError(f'odom_timeout_s: must exceed the control period nmpc.dt = '
                               f'{self.nmpc.dt} s (odometry arrives once per period), got '
