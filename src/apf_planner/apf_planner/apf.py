@@ -486,60 +486,97 @@ def _point_grad(x: list[float], goal: list[float], centers: list[list[float]],
     """Total gradient at one point ``x`` outside every sphere and the smallest surface gap (m).
 
     The descent's inner loop in Python floats (a point has 2 or 3 coordinates and only a few
-    spheres are near it: NumPy's call overhead would dominate). It computes the field of
-    :func:`_total_grad` (equal to round-off) with the IEEE operations of the former NumPy
-    form in their order, so the steps are the same to the last bit: sums of up to
-    ``SEQUENTIAL_TERMS`` products are added in order (as NumPy's reductions and its BLAS do
-    for so few terms), longer ones go to NumPy. ``x``, ``goal``: coordinates; ``centers``,
-    ``radii``: candidate spheres in index order, every sphere within the influence distance of
-    ``x`` among them; ``every``: centres and radii of all spheres (arrays) for a point on or
-    inside a sphere (the general field). The gap is exact where it is below the candidates'
-    reach (``inf`` without candidates).
+    spheres are near it: NumPy's call overhead would dominate), written out per coordinate
+    (2D or 3D). It computes the field of :func:`_total_grad` (equal to round-off) with the
+    IEEE operations of the former NumPy form in their order, so the steps are the same to the
+    last bit: sums of up to ``SEQUENTIAL_TERMS`` products are added in order (as NumPy's
+    reductions and its BLAS do for so few terms), longer ones go to NumPy. ``x``, ``goal``:
+    coordinates; ``centers``, ``radii``: candidate spheres in index order, every sphere within
+    the influence distance of ``x`` among them; ``every``: centres and radii of all spheres
+    (arrays) for a point on or inside a sphere (the general field). The gap is exact where it
+    is below the candidates' reach (``inf`` without candidates).
     """
-    dim = len(x)
-    attraction = [2.0 * (x[i] - goal[i]) for i in range(dim)]
+    three = len(x) == 3
+    x0, x1 = x[0], x[1]
+    g0, g1 = goal[0], goal[1]
+    a0, a1 = 2.0 * (x0 - g0), 2.0 * (x1 - g1)  # attraction
+    if three:
+        x2, g2 = x[2], goal[2]
+        a2 = 2.0 * (x2 - g2)
     if not radii:
-        return attraction, math.inf
+        return ([a0, a1, a2] if three else [a0, a1]), math.inf
     influence = cfg.influence_distance
     gap = math.inf
     near = []  # (d, |x - c|, x - c) of the spheres within the influence distance
-    for c, r in zip(centers, radii):
-        delta = [x[i] - c[i] for i in range(dim)]
-        dist_c = math.sqrt(_dot(delta, delta))  # m, to the centre
-        d = dist_c - r  # m, to the surface
-        if d < gap:
-            gap = d
-        if d < influence:
-            near.append((d, dist_c, delta))
+    if three:
+        for c, r in zip(centers, radii):
+            d0, d1, d2 = x0 - c[0], x1 - c[1], x2 - c[2]
+            dist_c = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)  # m, to the centre
+            d = dist_c - r  # m, to the surface
+            if d < gap:
+                gap = d
+            if d < influence:
+                near.append((d, dist_c, (d0, d1, d2)))
+    else:
+        for c, r in zip(centers, radii):
+            d0, d1 = x0 - c[0], x1 - c[1]
+            dist_c = math.sqrt(d0 * d0 + d1 * d1)  # m, to the centre
+            d = dist_c - r  # m, to the surface
+            if d < gap:
+                gap = d
+            if d < influence:
+                near.append((d, dist_c, (d0, d1)))
     if gap <= 0.0:  # on or inside a sphere: the general field (+inf potential, guarded)
         c_all, r_all = every if every is not None else (np.array(centers), np.array(radii))
         grad = _total_grad(np.array(x), np.array(goal), c_all, r_all, cfg, scaled)
         return grad.tolist(), gap
     if not near:
-        return attraction, gap
+        return ([a0, a1, a2] if three else [a0, a1]), gap
     inv_influence = 1.0 / influence
-    bracket = [1.0 / d - inv_influence for d, _, _ in near]
-    coef = [-b / (d * d) / dist_c for b, (d, dist_c, _) in zip(bracket, near)]  # dU/dd / |x-c|
     if len(near) <= SEQUENTIAL_TERMS:
-        g_rep = [0.0] * dim
-        for i in range(dim):
-            acc = coef[0] * near[0][2][i]
-            for k in range(1, len(near)):
-                acc += coef[k] * near[k][2][i]
-            g_rep[i] = acc
+        u = 0.0
+        r0 = r1 = r2 = 0.0
+        for k, (d, dist_c, delta) in enumerate(near):
+            b = 1.0 / d - inv_influence
+            coef = -b / (d * d) / dist_c  # dU/dd / |x - c|
+            if k == 0:
+                u = b * b
+                r0, r1 = coef * delta[0], coef * delta[1]
+                if three:
+                    r2 = coef * delta[2]
+            else:
+                u += b * b
+                r0 += coef * delta[0]
+                r1 += coef * delta[1]
+                if three:
+                    r2 += coef * delta[2]
+        u = 0.5 * u
     else:
+        bracket = [1.0 / d - inv_influence for d, _, _ in near]
+        coef = [-b / (d * d) / dist_c for b, (d, dist_c, _) in zip(bracket, near)]
         g_rep = (np.array(coef) @ np.array([delta for _, _, delta in near])).tolist()
+        r0, r1 = g_rep[0], g_rep[1]
+        if three:
+            r2 = g_rep[2]
+        u = 0.5 * float(np.dot(bracket, bracket))
     if scaled:
         exponent, length = cfg.goal_scaling_exponent, cfg.goal_scaling_length
-        diff = [x[i] - goal[i] for i in range(dim)]
-        rho = math.sqrt(_dot(diff, diff))  # m, to the goal
-        u = 0.5 * (_dot(bracket, bracket) if len(bracket) <= SEQUENTIAL_TERMS
-                   else float(np.dot(bracket, bracket)))
+        f0, f1 = x0 - g0, x1 - g1
+        if three:
+            f2 = x2 - g2
+            rho = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)  # m, to the goal
+        else:
+            rho = math.sqrt(f0 * f0 + f1 * f1)
         scale, dfactor = _goal_scaling(rho, exponent, length)
         dscale = exponent * rho ** (exponent - 2.0) * dfactor if rho > 0.0 else 0.0
-        g_rep = [scale * g_rep[i] + (u * dscale) * diff[i] for i in range(dim)]
+        ud = u * dscale
+        r0, r1 = scale * r0 + ud * f0, scale * r1 + ud * f1
+        if three:
+            r2 = scale * r2 + ud * f2
     gain = cfg.repulsion_gain
-    return [attraction[i] + gain * g_rep[i] for i in range(dim)], gap
+    if three:
+        return [a0 + gain * r0, a1 + gain * r1, a2 + gain * r2], gap
+    return [a0 + gain * r0, a1 + gain * r1], gap
 
 
 def _dot(a: list[float], b: list[float]) -> float:
@@ -568,9 +605,11 @@ def _descend(start: np.ndarray, goal: np.ndarray, spheres: _Spheres, cfg: ApfCon
     x = start.tolist()
     goal_l = goal.tolist()
     rows = [x]
-    dim = len(x)
+    three = len(x) == 3  # else 2D; the third terms of the norms below are then +0.0 (exact)
+    g0, g1, g2 = goal_l[0], goal_l[1], (goal_l[2] if three else 0.0)
     window = cfg.stall_window
     tolerance, eps, obstacles = cfg.goal_tolerance, cfg.step_size, spheres.n > 0
+    stall_distance = cfg.stall_distance
     # the gradient needs the spheres within the influence distance; the step limit (safe
     # steps) the gap wherever SAFE_STEP_FRACTION * gap < clip
     reach = max(cfg.influence_distance, clip / SAFE_STEP_FRACTION if safe else 0.0)
@@ -578,8 +617,8 @@ def _descend(start: np.ndarray, goal: np.ndarray, spheres: _Spheres, cfg: ApfCon
     every = (spheres.centers, spheres.radii)
     status, steps = 'limit', max_steps
     for k in range(max_steps + 1):
-        to_goal = [x[i] - goal_l[i] for i in range(dim)]
-        if math.sqrt(_dot(to_goal, to_goal)) < tolerance:
+        t0, t1, t2 = x[0] - g0, x[1] - g1, (x[2] - g2 if three else 0.0)
+        if math.sqrt(t0 * t0 + t1 * t1 + t2 * t2) < tolerance:
             status, steps = 'reached', k
             break
         local.move_to(x)
@@ -590,16 +629,17 @@ def _descend(start: np.ndarray, goal: np.ndarray, spheres: _Spheres, cfg: ApfCon
         if k == max_steps:
             break
         grad, gap = _point_grad(x, goal_l, *local.field_lists, cfg, scaled, every)
-        step = [-eps * g for g in grad]
-        length = math.sqrt(_dot(step, step))
+        s0, s1, s2 = -eps * grad[0], -eps * grad[1], (-eps * grad[2] if three else 0.0)
+        length = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
         limit = clip
         if safe and obstacles:
             limit = min(limit, SAFE_STEP_FRACTION * gap)
         if length > limit:
             shrink = limit / length
-            step = [v * shrink for v in step]
-        x_new = [x[i] + step[i] for i in range(dim)]
-        if not all(math.isfinite(v) for v in x_new):
+            s0, s1, s2 = s0 * shrink, s1 * shrink, s2 * shrink
+        x_new = ([x[0] + s0, x[1] + s1, x[2] + s2] if three else [x[0] + s0, x[1] + s1])
+        if not (math.isfinite(x_new[0]) and math.isfinite(x_new[1])
+                and math.isfinite(x_new[-1])):
             status, steps = 'diverged', k
             break
         rows.append(x_new)
@@ -610,8 +650,8 @@ def _descend(start: np.ndarray, goal: np.ndarray, spheres: _Spheres, cfg: ApfCon
         x = x_new
         if stall_exit and len(rows) > window:
             back = rows[-1 - window]
-            moved = [x[i] - back[i] for i in range(dim)]
-            if math.sqrt(_dot(moved, moved)) < cfg.stall_distance:
+            m0, m1, m2 = x[0] - back[0], x[1] - back[1], (x[2] - back[2] if three else 0.0)
+            if math.sqrt(m0 * m0 + m1 * m1 + m2 * m2) < stall_distance:
                 status, steps = 'stalled', k + 1
                 break
     return list(np.array(rows)), status, steps
@@ -937,9 +977,11 @@ class _Local:
 
     def _inside(self, x: list[float]) -> bool:
         ref = self.ref
-        moved = 0.0
-        for i in range(len(x)):
-            moved += (x[i] - ref[i]) ** 2
+        d0, d1 = x[0] - ref[0], x[1] - ref[1]
+        moved = d0 * d0 + d1 * d1
+        if len(x) == 3:
+            d2 = x[2] - ref[2]
+            moved += d2 * d2
         return moved < self.half_skin2
 
 
