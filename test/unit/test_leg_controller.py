@@ -68,8 +68,9 @@ def test_a_sample_outside_the_bound_is_used_as_sampled(now_offset_ns, max_s, cou
 
 
 def test_the_bound_is_checked():
-    with pytest.raises(ValueError, match='delay_compensation_max_s'):
-        controller(max_s=-0.1)
+    for bad in (-0.1, float('inf'), True):
+        with pytest.raises(ValueError, match='delay_compensation_max_s'):
+            controller(max_s=bad)
     with pytest.raises(ConfigError, match='delay_compensation_max_s'):
         ControllerParams(delay_compensation_max_s=float('nan'))
 

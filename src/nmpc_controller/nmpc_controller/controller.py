@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from debris_core.checks import is_finite_real
 from debris_core.geometry import path_clearance, path_length, path_remainder
 from debris_core.status import NmpcStatus
 from debris_core.units import NS_PER_S
@@ -156,7 +157,7 @@ class LegController:
 
     def set_delay_compensation(self, max_s: float) -> None:
         """Predict samples up to ``max_s`` old (s) to the step's time; 0: never (as sampled)."""
-        if not (isinstance(max_s, (int, float)) and np.isfinite(max_s) and max_s >= 0.0):
+        if not is_finite_real(max_s) or max_s < 0.0:
             raise ValueError(f'delay_compensation_max_s must be a finite number >= 0 s, '
                              f'got {max_s!r}')
         self.delay_compensation_max_s = float(max_s)
