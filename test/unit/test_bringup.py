@@ -132,3 +132,18 @@ def test_a_best_effort_odometry_source_is_recorded_best_effort_from_the_start(tm
     content, _ = describe_graph(world, load_params(config_file('mission.yaml')),
                                 tmp_path / 'p.yaml', tmp_path / 'bag')
     assert 'best_effort_topics' not in content['recorder']['ros__parameters']
+
+
+@pytest.mark.parametrize('simulator', [True, False])
+def test_what_the_run_overwrites_is_what_a_parameter_file_may_not_set(tmp_path, simulator):
+    """mission_params assigns (overwrites) exactly the keys of DERIVED and use_sim_time; the
+    keys it only fills in when absent (the start gates) stay the user's."""
+    from debris_bringup.params import DERIVED, mission_params
+    user_set = {'await_nodes', 'await_consumers'}  # setdefault: a file may set them
+    run = mission_params({}, tmp_path / 'w.yaml', 2, [0.0, 0.0], tmp_path / 'bag',
+                         simulator=simulator)
+    for name, body in run.items():
+        written = set(body['ros__parameters']) - user_set - {'use_sim_time'}
+        assert written == set(DERIVED.get(name, {})), name
+    assert set(DERIVED) - {'chaser_sim'} <= set(run)
+    assert ('chaser_sim' in run) == simulator

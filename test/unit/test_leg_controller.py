@@ -28,7 +28,7 @@ def controller(reference: str = 'path', max_s: float = 0.5) -> LegController:
 
 
 def predicted(ctrl: LegController, x: np.ndarray, u: np.ndarray, delay_s: float) -> np.ndarray:
-    a_d, b_d = ctrl.solver.model.discretize(delay_s)
+    a_d, b_d = ctrl.solver.model.discretize(delay_s)  # written out: the test's own propagation
     return a_d @ x + b_d @ u
 
 
@@ -42,7 +42,8 @@ def test_a_late_sample_is_answered_as_the_predicted_state_at_the_step(reference)
         got = late.step(stamp, x, now_ns=stamp + delay_ns)
         want = direct.step(stamp + delay_ns, predicted(direct, x, u_held, delay_ns / NS_PER_S))
         np.testing.assert_array_equal(got.u, want.u)
-        assert got.state_delay_s == delay_ns / NS_PER_S and want.state_delay_s == 0.0
+        assert late.counters['delay_compensated'] == k + 1
+        assert direct.counters['delay_compensated'] == 0  # handed the state at the step
         assert late.last_cmd_stamp_ns == stamp  # the period rule stays on the stamps
         x = predicted(late, x, got.u, 0.1) + np.array([0.001, 0.0, 0.0, 0.0])
         stamp += 100_000_000
@@ -62,7 +63,6 @@ def test_a_sample_outside_the_bound_is_used_as_sampled(now_offset_ns, max_s, cou
     got = ctrl.step(T0_NS, x, now_ns=T0_NS + now_offset_ns)
     want = plain.step(T0_NS, x)
     np.testing.assert_array_equal(got.u, want.u)
-    assert got.state_delay_s == 0.0
     assert ctrl.counters['delay_not_compensated'] == counted
     assert ctrl.counters['delay_compensated'] == 0
 

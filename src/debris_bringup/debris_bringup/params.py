@@ -39,8 +39,8 @@ VIEWER = ('debris_viz', 'live_view', 'live_view')
 
 SIM_TIME_NODES = ('debris_queue', 'apf_planner', 'nmpc_controller')
 
-KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], VIEWER[2], '/**'}
 WILDCARD = '/**'  # a section every node reads (below its own section)
+KNOWN_SECTIONS = {name for _, _, name in GRAPH} | {RECORDER[2], VIEWER[2], WILDCARD}
 
 # Node parameters a run sets itself, and from what: a parameter file that sets one is refused
 # (the run would overwrite it), naming what sets it. use_sim_time: every node, the clock mode.

@@ -80,6 +80,11 @@ class LinearModel:
         phi = expm(aug * dt)
         return phi[:nx, :nx].copy(), phi[:nx, nx:].copy()
 
+    def propagate(self, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+        """The state ``dt`` s after ``x`` with the input ``u`` held (exact zero-order hold)."""
+        a_d, b_d = self.discretize(dt)
+        return a_d @ x + b_d @ u
+
 
 def double_integrator(dim: int) -> LinearModel:
     """Return the paper's double integrator (eq. 7) in ``dim`` spatial axes."""

@@ -105,15 +105,15 @@ def load_mission_params(path: str | Path | None = None) -> MissionParams:
     common = user.get(WILDCARD, {}).get('ros__parameters', {})  # below each node's own
     sections = {name: {**common, **user.get(name, {}).get('ros__parameters', {})}
                 for name in NODE_SECTIONS}
-    planner = from_mapping(PlannerParams, sections.get('apf_planner', {}),
+    planner = from_mapping(PlannerParams, sections['apf_planner'],
                            f'{path}: apf_planner: ')
-    queue_section = dict(sections.get('debris_queue', {}), world_file='<headless>')
+    queue_section = dict(sections['debris_queue'], world_file='<headless>')
     queue = dataclasses.replace(
         from_mapping(QueueParams, queue_section, f'{path}: debris_queue: '), apf=planner.apf)
     return MissionParams(
-        sim=from_mapping(SimParams, sections.get('chaser_sim', {}), f'{path}: chaser_sim: '),
+        sim=from_mapping(SimParams, sections['chaser_sim'], f'{path}: chaser_sim: '),
         queue=queue, planner=planner,
-        controller=from_mapping(ControllerParams, sections.get('nmpc_controller', {}),
+        controller=from_mapping(ControllerParams, sections['nmpc_controller'],
                                 f'{path}: nmpc_controller: '))
 
 

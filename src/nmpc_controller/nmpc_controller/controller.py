@@ -63,8 +63,6 @@ class ControlStep:
     """Command (dim,), m/s^2, finite and inside the box."""
     result: NmpcResult | None
     """The solver's result (None for controllers without one)."""
-    state_delay_s: float = 0.0
-    """s, the state was predicted over this time from the sample to the step (0: as sampled)."""
 
     def status(self, latency_ms: float, sync_wait_ms: float,
                seq: int = 0) -> NmpcStatus | None:
@@ -102,7 +100,6 @@ class LegController:
         self.counters = {'trajectories': 0, 'trajectory_replans': 0,
                          'trajectory_failures': 0, 'delay_compensated': 0,
                          'delay_not_compensated': 0}
-        self.delay_compensation_max_s = 0.0
         self.set_delay_compensation(delay_compensation_max_s)
         self.last_trajectory_error = ''
         self._stale_reference = False  # rebuild the reference of the current leg from here
@@ -174,8 +171,7 @@ class LegController:
             x = self.estimator.update(stamp_ns, x, self.u_prev)
         t_ns, delay_s = self._compensate(stamp_ns, now_ns)
         if delay_s > 0.0:
-            a_d, b_d = self.solver.model.discretize(delay_s)
-            x = a_d @ x + b_d @ self.u_prev
+            x = self.solver.model.propagate(x, self.u_prev, delay_s)
         d, cfg = self.dim, self.config
         new_leg = self.path[0] != self._reference_stamp
         rebuild = new_leg or self._stale_reference
@@ -197,7 +193,7 @@ class LegController:
                                    u_ref=u_ref)
         self.u_prev = result.u
         self.last_cmd_stamp_ns = int(stamp_ns)
-        return ControlStep(result.u, result, delay_s)
+        return ControlStep(result.u, result)
 
     def _compensate(self, stamp_ns: int, now_ns: int | None) -> tuple[int, float]:
         """The step's time (ns) and the delay (s) the state is predicted over (0: none)."""
@@ -277,8 +273,8 @@ class LegController:
         """
         elapsed_s = (now_ns - self._stale_since_ns) / NS_PER_S
         if elapsed_s > 0.0:
-            a_d, b_d = self.solver.model.discretize(elapsed_s)
-            self.stale_state = a_d @ self.stale_state + b_d @ self.u_prev
+            self.stale_state = self.solver.model.propagate(self.stale_state, self.u_prev,
+                                                           elapsed_s)
             self._stale_since_ns = int(now_ns)
         v = self.stale_state[self.dim:]
         if np.linalg.norm(v) > STOPPED_SPEED_MPS:
