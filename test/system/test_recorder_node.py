@@ -1,5 +1,6 @@
 """The recorder as a process: latched topics, discovery, SIGTERM/SIGINT finalize the bag."""
 import os
+import time
 import signal
 import subprocess
 
@@ -196,3 +197,68 @@ def recorder_durabilities(node) -> set:
     infos = [i for t in (topics.TARGETS_TOPIC, topics.OBSTACLES_TOPIC)
              for i in node.get_subscriptions_info_by_topic(t) if i.node_name == 'recorder']
     return {i.qos_profile.durability for i in infos} if len(infos) == 2 else set()
+
+
+N_STALL = 300          # best-effort samples published at STALL_RATE_HZ
+STALL_RATE_HZ = 50.0   # Hz, wall
+STALL_FROM, STALL_TO = 100, 225  # the recorder is stopped (SIGSTOP) between these: 2.5 s
+
+
+def test_stalled_recorder_keeps_every_best_effort_sample(tmp_path, ros_domain, monkeypatch):
+    """A recorder whose threads do not run for 2.5 s (SIGSTOP: a loaded host, CPU steal)
+    records every sample of a best-effort publisher of depth 10 (a flight computer's
+    odometry). With Fast DDS's default transport it lost every sample of such a stall (in 7 of
+    8 trials): its shared-memory port, unserved for two health checks 1 s apart, was marked
+    failed and its queue dropped (debris_bag.transport)."""
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)  # the recorder's own
+    monkeypatch.delenv('FASTDDS_BUILTIN_TRANSPORTS', raising=False)
+    node = rclpy.create_node('recorder_stall_publisher')
+    held: dict[str, str] = {}
+    node.create_subscription(
+        DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
+        lambda m: held.update(convert.diagnostic_values(m, topics.RECORDER_STATUS_NAME) or {}),
+        contract.LATCHED_QOS)
+    topic = '/test/best_effort_odom'
+    bag_dir = tmp_path / 'bag'
+    proc = None
+    try:
+        pub = node.create_publisher(Odometry, topic, contract.SENSOR_QOS)
+        proc, log = start_recorder(work=tmp_path, domain=ros_domain, params={
+            'output_dir': str(bag_dir), 'discover_all_topics': False,
+            'topics': [f'{topic}:nav_msgs/msg/Odometry'], 'best_effort_topics': [topic]})
+        wait_for(lambda: pub.get_subscription_count() >= 1 or proc.poll() is not None,
+                 'the recorder to subscribe')
+        assert proc.poll() is None, log.read_text()
+
+        def warm_up() -> bool:  # stamp 0: until the recorder holds one (both sides matched)
+            pub.publish(Odometry())
+            rclpy.spin_once(node, timeout_sec=0.05)
+            return topic in held or proc.poll() is not None
+        wait_for(warm_up, 'the recorder to record the topic')
+        assert proc.poll() is None, log.read_text()
+        try:
+            for i in range(N_STALL):
+                if i == STALL_FROM:
+                    proc.send_signal(signal.SIGSTOP)
+                elif i == STALL_TO:
+                    proc.send_signal(signal.SIGCONT)
+                msg = Odometry()
+                msg.header.stamp.sec = 1 + i
+                pub.publish(msg)
+                time.sleep(1.0 / STALL_RATE_HZ)
+        finally:
+            proc.send_signal(signal.SIGCONT)
+        proc.send_signal(signal.SIGINT)  # the recorder drains what its middleware holds
+        assert proc.wait(timeout=DEADLINE_S) == 0, log.read_text()
+    finally:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        node.destroy_node()
+    output = log.read_text()
+    assert 'transport: recorder_transport.xml' in output and 'XMLPARSER' not in output, output
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag_dir) as reader:
+        secs = [store.deserialize_cdr(raw, conn.msgtype).header.stamp.sec
+                for conn, _, raw in reader.messages()]
+    assert sorted(s for s in secs if s > 0) == list(range(1, N_STALL + 1))
