@@ -14,7 +14,7 @@ PARAMS ?= config/mission.yaml
 MISSION_ARGS ?=
 VIEW ?=
 
-.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit bench-graph stress clean
+.PHONY: venv build mission test test-unit test-node test-system bench bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit bench-graph bench-stall stress clean
 
 venv: $(STAMP)
 $(STAMP): requirements.txt
@@ -53,7 +53,7 @@ test-node: build
 test-system: build
 	$(ENV) python -m pytest -q test/system
 
-bench: bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit bench-graph
+bench: bench-nmpc bench-recorder bench-paper bench-campaign bench-scale bench-orbit bench-graph bench-stall
 
 bench-nmpc: build
 	$(ENV) python bench/nmpc_bench.py
@@ -89,6 +89,12 @@ bench-campaign: build
 	$(ENV) python bench/campaign_bench.py --worlds $(WORLDS) --seed $(SEED) --executor $(EXECUTOR) \
 		--targets $(TARGETS) --obstacles $(OBSTACLES) --out bench/results/$(CAMPAIGN).json \
 		--details bench/results/$(CAMPAIGN)_worlds.json
+
+# Best-effort samples lost while the recorder is stopped STALL s: Fast DDS defaults vs its profile.
+TRIALS ?= 8
+STALL ?= 2.5
+bench-stall: build
+	$(ENV) python bench/recorder_stall_bench.py --trials $(TRIALS) --stall $(STALL) --busy $(BUSY)
 
 # The process-level tests ROUNDS times beside BUSY busy CPU loops: pass counts per test.
 ROUNDS ?= 5

@@ -288,6 +288,16 @@ def run_once(node, rate_hz: float, duration_s: float, domain: int, work: Path,
     }
 
 
+def start_bench_node(name: str):
+    """rclpy on a ROS domain of the benchmarks' own (81-101, within ROS's safe 0-101 and apart
+    from the tests' 1-80), this machine only; returns (node, domain, :func:`machine`)."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = 81 + os.getpid() % 21
+    info = machine()
+    rclpy.init(domain_id=domain)
+    return rclpy.create_node(name), domain, info
+
+
 def machine() -> dict:
     """Where the numbers come from."""
     cpu = platform.processor() or ''
@@ -345,11 +355,7 @@ def main(argv: list[str] | None = None) -> int:
         print('recorder_bench: error: durations and rates must be > 0, --refine >= 0',
               file=sys.stderr)
         return 2
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    domain = 81 + os.getpid() % 21  # within ROS's safe 0-101, apart from the tests' 1-80
-    info = machine()
-    rclpy.init(domain_id=domain)
-    node = rclpy.create_node('recorder_bench')
+    node, domain, info = start_bench_node('recorder_bench')
     runs, limited_by = [], None
     try:
         with tempfile.TemporaryDirectory(prefix='recorder_bench_') as tmp:

@@ -1,6 +1,5 @@
 """The recorder as a process: latched topics, discovery, SIGTERM/SIGINT finalize the bag."""
 import os
-import time
 import signal
 import subprocess
 
@@ -33,6 +32,40 @@ N_EXTRA = 7
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=N_ODOM,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+
+
+def stop_recorder(proc: subprocess.Popen, log, stop_signal: int = signal.SIGINT) -> None:
+    """Stop the recorder with ``stop_signal``: it drains, finalizes the bag and exits 0."""
+    proc.send_signal(stop_signal)
+    assert proc.wait(timeout=DEADLINE_S) == 0, log.read_text()
+
+
+def reap(proc: subprocess.Popen | None) -> None:
+    """Kill a recorder a failed test left running."""
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+def decode_bag(bag_dir) -> dict[str, list]:
+    """Every message of the bag decoded (rosbags, the Jazzy type store), per topic."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    decoded: dict[str, list] = {}
+    with Reader(bag_dir) as reader:
+        for conn, _, raw in reader.messages():
+            decoded.setdefault(conn.topic, []).append(store.deserialize_cdr(raw, conn.msgtype))
+    return decoded
+
+
+def watch_recorder_status(node) -> dict[str, str]:
+    """The recorder's latest /recorder/status values (topic -> newest publish time held),
+    updated whenever ``node`` is spun."""
+    held: dict[str, str] = {}
+    node.create_subscription(
+        DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
+        lambda m: held.update(convert.diagnostic_values(m, topics.RECORDER_STATUS_NAME) or {}),
+        contract.LATCHED_QOS)
+    return held
 
 
 def targets_msg() -> PoseArray:
@@ -76,17 +109,16 @@ def test_recorder_captures_latched_and_discovered_topics_and_finalizes(
             extra_pub.publish(String(data=f'extra {i}'))
         for pub in (targets_pub, odom_pub, extra_pub):   # the recorder holds every sample
             assert pub.wait_for_all_acked(Duration(seconds=DEADLINE_S))
-        proc.send_signal(stop_signal)
-        assert proc.wait(timeout=DEADLINE_S) == 0, log.read_text()
+        stop_recorder(proc, log, stop_signal)
     finally:
-        if proc is not None and proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        reap(proc)
         node.destroy_node()
 
     output = log.read_text()
     assert 'Traceback' not in output
     assert f'/chaser/odom: {N_ODOM}' in output     # the counts are logged at close
+    # its own transport profile (debris_bag.transport), loaded without an XML error
+    assert 'transport: recorder_transport.xml' in output and 'XMLPARSER' not in output, output
     meta = read_metadata(bag_dir)
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}
@@ -104,11 +136,7 @@ def test_recorder_captures_latched_and_discovered_topics_and_finalizes(
         counts
     assert {ci.compression for ci in summary.chunk_indexes} == {'lz4'}
 
-    store = get_typestore(Stores.ROS2_JAZZY)
-    with Reader(bag_dir) as reader:
-        decoded = {}
-        for conn, t, raw in reader.messages():
-            decoded.setdefault(conn.topic, []).append(store.deserialize_cdr(raw, conn.msgtype))
+    decoded = decode_bag(bag_dir)
     assert [(p.position.x, p.position.y) for p in decoded['/debris/targets'][0].poses] == \
         [(0.0, 0.0), (2.0, 7.5), (0.0, 0.0)]
     assert [m.pose.pose.position.x for m in decoded['/chaser/odom']] == \
@@ -143,11 +171,7 @@ def test_latched_world_is_recorded_whether_the_recorder_starts_before_or_after_t
         tmp_path, ros_domain, recorder_first):
     """Latched topics are subscribed transient_local from the start, not after discovery."""
     node = rclpy.create_node('recorder_order_probe')
-    held: dict[str, str] = {}
-    node.create_subscription(
-        DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
-        lambda m: held.update(convert.diagnostic_values(m, topics.RECORDER_STATUS_NAME) or {}),
-        contract.LATCHED_QOS)
+    held = watch_recorder_status(node)
     spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
     bag_dir = tmp_path / 'bag'
     procs = []
@@ -174,8 +198,7 @@ def test_latched_world_is_recorded_whether_the_recorder_starts_before_or_after_t
             recorder, log = start_recorder_here()
         wait_for(lambda: {topics.TARGETS_TOPIC, topics.OBSTACLES_TOPIC} <= set(held),
                  'the recorder to report the latched world', step=spin)
-        recorder.send_signal(signal.SIGINT)
-        assert recorder.wait(timeout=DEADLINE_S) == 0, log.read_text()
+        stop_recorder(recorder, log)
     finally:
         for proc in procs:
             if proc.poll() is None:
@@ -197,68 +220,3 @@ def recorder_durabilities(node) -> set:
     infos = [i for t in (topics.TARGETS_TOPIC, topics.OBSTACLES_TOPIC)
              for i in node.get_subscriptions_info_by_topic(t) if i.node_name == 'recorder']
     return {i.qos_profile.durability for i in infos} if len(infos) == 2 else set()
-
-
-N_STALL = 300          # best-effort samples published at STALL_RATE_HZ
-STALL_RATE_HZ = 50.0   # Hz, wall
-STALL_FROM, STALL_TO = 100, 225  # the recorder is stopped (SIGSTOP) between these: 2.5 s
-
-
-def test_stalled_recorder_keeps_every_best_effort_sample(tmp_path, ros_domain, monkeypatch):
-    """A recorder whose threads do not run for 2.5 s (SIGSTOP: a loaded host, CPU steal)
-    records every sample of a best-effort publisher of depth 10 (a flight computer's
-    odometry). With Fast DDS's default transport it lost every sample of such a stall (in 7 of
-    8 trials): its shared-memory port, unserved for two health checks 1 s apart, was marked
-    failed and its queue dropped (debris_bag.transport)."""
-    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)  # the recorder's own
-    monkeypatch.delenv('FASTDDS_BUILTIN_TRANSPORTS', raising=False)
-    node = rclpy.create_node('recorder_stall_publisher')
-    held: dict[str, str] = {}
-    node.create_subscription(
-        DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
-        lambda m: held.update(convert.diagnostic_values(m, topics.RECORDER_STATUS_NAME) or {}),
-        contract.LATCHED_QOS)
-    topic = '/test/best_effort_odom'
-    bag_dir = tmp_path / 'bag'
-    proc = None
-    try:
-        pub = node.create_publisher(Odometry, topic, contract.SENSOR_QOS)
-        proc, log = start_recorder(work=tmp_path, domain=ros_domain, params={
-            'output_dir': str(bag_dir), 'discover_all_topics': False,
-            'topics': [f'{topic}:nav_msgs/msg/Odometry'], 'best_effort_topics': [topic]})
-        wait_for(lambda: pub.get_subscription_count() >= 1 or proc.poll() is not None,
-                 'the recorder to subscribe')
-        assert proc.poll() is None, log.read_text()
-
-        def warm_up() -> bool:  # stamp 0: until the recorder holds one (both sides matched)
-            pub.publish(Odometry())
-            rclpy.spin_once(node, timeout_sec=0.05)
-            return topic in held or proc.poll() is not None
-        wait_for(warm_up, 'the recorder to record the topic')
-        assert proc.poll() is None, log.read_text()
-        try:
-            for i in range(N_STALL):
-                if i == STALL_FROM:
-                    proc.send_signal(signal.SIGSTOP)
-                elif i == STALL_TO:
-                    proc.send_signal(signal.SIGCONT)
-                msg = Odometry()
-                msg.header.stamp.sec = 1 + i
-                pub.publish(msg)
-                time.sleep(1.0 / STALL_RATE_HZ)
-        finally:
-            proc.send_signal(signal.SIGCONT)
-        proc.send_signal(signal.SIGINT)  # the recorder drains what its middleware holds
-        assert proc.wait(timeout=DEADLINE_S) == 0, log.read_text()
-    finally:
-        if proc is not None and proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        node.destroy_node()
-    output = log.read_text()
-    assert 'transport: recorder_transport.xml' in output and 'XMLPARSER' not in output, output
-    store = get_typestore(Stores.ROS2_JAZZY)
-    with Reader(bag_dir) as reader:
-        secs = [store.deserialize_cdr(raw, conn.msgtype).header.stamp.sec
-                for conn, _, raw in reader.messages()]
-    assert sorted(s for s in secs if s > 0) == list(range(1, N_STALL + 1))
