@@ -11,8 +11,8 @@
     about every T; a listener that did not wait again since the last check is taken for dead,
     the port is marked failed and every message queued in it is dropped [1000 ms: a recorder
     whose threads did not run for ~2 s lost all its best-effort samples of that time]. Meant to
-    keep a stall shorter than T from failing the port (measured by make bench-stall: it did
-    under load, not always on an idle host, for a reason not found). The cost: a process that opens the port (a node that
+    keep a stall shorter than T from failing the port (make bench-stall measured 3 of 8
+    trials losing a 2.5 s stall against 5 of 8 with the defaults: something else drops it too). The cost: a process that opens the port (a node that
     starts or restarts) may wait up to T/3 for the listener's next wake-up. 3000 ms: a stall up
     to 3 s, as long as a sender's default 512 KB segment holds its traffic anyway (about 2.9 s
     of the flight-computer stand-in's), and at most 1 s for a node starting.

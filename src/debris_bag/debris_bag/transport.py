@@ -18,8 +18,8 @@ working directory (Fast DDS loads it), ``FASTDDS_BUILTIN_TRANSPORTS`` or another
 (``RMW_IMPLEMENTATION``) are left alone, and the recorder logs which one it runs with.
 
 Measured side by side (``make bench-stall``, README "Reliability"): a 2.5 s stall lost the
-whole stall in 6 of 8 trials with the defaults and 0 of 8 with the profile beside two busy
-loops, but 2 of 8 either way on an idle host: something else drops the queue there, not
+whole stall in 5 of 8 trials with the defaults and 3 of 8 with the profile, idle or beside
+two busy loops: no significant difference, so something else drops the queue too, not
 found. What this cannot fix either: a stall longer than the health check (3 s); a sender's own
 shared-memory segment (512 KB by default, its choice) recycles the oldest buffers a stalled
 recorder has not read yet, so a recorder stalled longer than that segment holds of the
