@@ -5,13 +5,13 @@ Run as ``python bench/recorder_stall_bench.py [--trials 8] [--stall 2.5] [--busy
 process publishes ``nav_msgs/Odometry`` best effort (depth 10, a flight computer's odometry)
 at 50 Hz for 6 s, on a wall-clock schedule, and stops the recorder (SIGSTOP) for ``--stall``
 seconds from 2 s on, then lets it finish and counts the samples missing from its bag. Each
-trial runs both transports side by side, in turn: Fast DDS's defaults (the recorder started
-with ``FASTDDS_BUILTIN_TRANSPORTS=DEFAULT``, a user's choice it keeps) and the recorder's own
-profile (``debris_bag/recorder_transport.xml``). ``--busy`` spinning processes load the host
+trial runs both transports side by side, in turn: Fast DDS's defaults (what the recorder runs
+with) and the profile ``bench/recorder_transport_profile.xml`` (a larger shared-memory port, a
+longer health check; measured, not kept). ``--busy`` spinning processes load the host
 meanwhile. Prints the table and writes ``bench/results/recorder_stall.json``.
 
 A measurement, not a test: the loss under a stall is a property of the middleware and the
-load (see ``debris_bag.transport``), not an all-or-nothing guarantee.
+load, not an all-or-nothing guarantee.
 """
 from __future__ import annotations
 
@@ -25,12 +25,14 @@ import sys
 import tempfile
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 import rclpy
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 
-from debris_core.ros import contract
+from debris_core import topics
+from debris_core.ros import contract, convert
 from debris_testing.processes import start_recorder
 from recorder_bench import start_bench_node, wait_until
 from stress import start_busy, stop_busy
@@ -41,30 +43,44 @@ RATE_HZ = 50.0         # Hz, wall
 STREAM_S = 6.0         # s, wall
 STALL_START_S = 2.0    # s, wall, after the first sample
 DEADLINE_S = 60.0      # s, wall, for each wait
+SETTLE_S = 5.0         # s, wall: at most this long for the recorder to write the last sample
+PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'  # Fast DDS 2.x: the XML profile file to load
+PROFILE_FILE = Path(__file__).resolve().with_name('recorder_transport_profile.xml')
+_OWN = {k: v for k, v in os.environ.items()
+        if k not in (PROFILE_ENV, 'FASTDDS_BUILTIN_TRANSPORTS')}  # no transport choice but ours
 MODES = {  # name -> environment of the recorder process
-    'fast_dds_defaults': {'FASTDDS_BUILTIN_TRANSPORTS': 'DEFAULT'},
-    'recorder_profile': {},
+    'fast_dds_defaults': _OWN,
+    'recorder_profile': dict(_OWN, **{PROFILE_ENV: str(PROFILE_FILE)}),
 }
 
 
-def stall_trial(pub, domain: int, work: Path, env: dict, stall_s: float) -> dict:
-    """One recorder, one stream with a stall; the samples missing from the bag."""
+def spin_until(node, predicate, timeout_s: float) -> bool:
+    """Spin ``node`` until ``predicate()`` or ``timeout_s`` (s, wall); return the predicate."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return predicate()
+
+
+def stall_trial(node, pub, held: dict, domain: int, work: Path, env: dict,
+                stall_s: float) -> dict:
+    """One recorder, one stream with a stall; the samples missing from the bag.
+
+    ``held`` is the recorder's /recorder/status (topic -> newest publish time it wrote, ns),
+    updated when ``node`` spins.
+    """
     bag_dir = work / 'bag'
-    saved = dict(os.environ)
-    os.environ.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
-    os.environ.pop('FASTDDS_BUILTIN_TRANSPORTS', None)
-    os.environ.update(env)
+    proc, log = start_recorder({'output_dir': str(bag_dir), 'discover_all_topics': False,
+                                'topics': [f'{TOPIC}:nav_msgs/msg/Odometry'],
+                                'best_effort_topics': [TOPIC]}, work, 'recorder', domain,
+                               env=env)
+    held.clear()
     try:
-        proc, log = start_recorder({'output_dir': str(bag_dir), 'discover_all_topics': False,
-                                    'topics': [f'{TOPIC}:nav_msgs/msg/Odometry'],
-                                    'best_effort_topics': [TOPIC]}, work, 'recorder', domain)
-    finally:
-        os.environ.clear()
-        os.environ.update(saved)
-    try:
-        wait_until(lambda: pub.get_subscription_count() >= 1 or proc.poll() is not None,
-                   DEADLINE_S, 'the recorder to subscribe')
-        time.sleep(1.0)  # both sides matched (a best-effort writer sends nothing back)
+        def warm_up() -> bool:  # stamp 0 until the recorder holds one: both sides matched
+            pub.publish(Odometry())
+            rclpy.spin_once(node, timeout_sec=0.05)
+            return TOPIC in held or proc.poll() is not None
+        wait_until(warm_up, DEADLINE_S, 'the recorder to record the topic')
         signals = [(STALL_START_S, signal.SIGSTOP), (STALL_START_S + stall_s, signal.SIGCONT)]
         published = 0
         start = time.monotonic()
@@ -74,12 +90,14 @@ def stall_trial(pub, domain: int, work: Path, env: dict, stall_s: float) -> dict
                     proc.send_signal(signals.pop(0)[1])
                 msg = Odometry()
                 msg.header.stamp.sec = 1 + published
+                last_ns = time.time_ns()  # before the source timestamp of the last sample
                 pub.publish(msg)
                 published += 1
                 time.sleep(max(0.0, start + published / RATE_HZ - time.monotonic()))
         finally:
             proc.send_signal(signal.SIGCONT)
-        time.sleep(0.5)
+        # the last sample written (it may be lost: then give up after a while, not an error)
+        spin_until(node, lambda: int(held.get(TOPIC, 0)) >= last_ns, SETTLE_S)
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=DEADLINE_S)
     finally:
@@ -94,10 +112,7 @@ def stall_trial(pub, domain: int, work: Path, env: dict, stall_s: float) -> dict
                for conn, _, raw in reader.messages()}
     stall_samples = int(round(stall_s * RATE_HZ))
     lost = published - len(got & set(range(1, published + 1)))
-    transport = next((line.split('; ', 1)[1] for line in log.read_text().splitlines()
-                      if 'recording to' in line and '; transport: ' in line), '')
-    return {'published': published, 'lost': lost, 'stall_samples': stall_samples,
-            'transport': transport}
+    return {'published': published, 'lost': lost, 'stall_samples': stall_samples}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -114,6 +129,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     node, domain, info = start_bench_node('recorder_stall_bench')
     pub = node.create_publisher(Odometry, TOPIC, contract.SENSOR_QOS)
+    held: dict[str, str] = {}
+    node.create_subscription(
+        DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
+        lambda m: held.update(convert.diagnostic_values(m, topics.RECORDER_STATUS_NAME) or {}),
+        contract.LATCHED_QOS)
     busy = start_busy(args.busy)
     trials = {mode: [] for mode in MODES}
     try:
@@ -122,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
                 for mode, env in MODES.items():  # side by side, in turn
                     work = Path(tmp) / f'{index}_{mode}'
                     work.mkdir()
-                    trials[mode].append(stall_trial(pub, domain, work, env, args.stall))
+                    row = stall_trial(node, pub, held, domain, work, env, args.stall)
+                    trials[mode].append(row)
                     print(f'trial {index + 1} {mode}: lost {trials[mode][-1]["lost"]}',
                           flush=True)
     finally:

@@ -7,7 +7,6 @@ setup(
     name=PACKAGE_NAME,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={PACKAGE_NAME: ['recorder_transport.xml']},  # debris_bag.transport loads it
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         ('share/' + PACKAGE_NAME, ['package.xml', 'README.md']),

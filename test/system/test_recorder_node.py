@@ -117,8 +117,6 @@ def test_recorder_captures_latched_and_discovered_topics_and_finalizes(
     output = log.read_text()
     assert 'Traceback' not in output
     assert f'/chaser/odom: {N_ODOM}' in output     # the counts are logged at close
-    # its own transport profile (debris_bag.transport), loaded without an XML error
-    assert 'transport: recorder_transport.xml' in output and 'XMLPARSER' not in output, output
     meta = read_metadata(bag_dir)
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}

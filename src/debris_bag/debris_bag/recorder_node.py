@@ -52,8 +52,6 @@ from __future__ import annotations
 from collections import deque
 import datetime
 import functools
-import os
-from pathlib import Path
 import sys
 import time
 
@@ -68,14 +66,13 @@ from rclpy.qos import QoSProfile
 from debris_core.config import ConfigError
 from debris_core import topics
 from debris_core.ros import contract, convert
-from debris_core.ros.runner import EXIT_CONFIG_ERROR, run_node
+from debris_core.ros.runner import run_node
 from debris_bag.definitions import message_class, normalize_type_name
 from debris_bag.qos import (adapted_qos_key, BEST_EFFORT_QOS_KEY, DEFAULT_QOS_KEY,
                             describe_qos_key, LATCHED_QOS_KEY,
                             message_times, publisher_profiles, qos_record, RECORD_QOS)
 from debris_bag.qos_profiles import QosProfileRecord
 from debris_bag.repair import resume_bag, unfinished_bag
-from debris_bag.transport import choose_transport, TransportProfileMissing
 from debris_bag.writer import (BagWriter, BagWriterConfig, COMPRESSIONS,
                                DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES, MAX_SEQUENCE)
 
@@ -136,8 +133,7 @@ class _Subscribed:
 class RecorderNode(Node):
     """Records raw messages of the graph's topics into a :class:`~debris_bag.writer.BagWriter`."""
 
-    def __init__(self, transport: str = '', **kwargs) -> None:
-        """``transport``: the line :func:`debris_bag.transport.choose_transport` returned."""
+    def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.output_dir = self.declare_parameter('output_dir', '').value
         self.topic_specs = self.declare_parameter('topics', DEFAULT_TOPICS).value
@@ -194,8 +190,7 @@ class RecorderNode(Node):
         self.get_logger().info(
             f'recording to {self.bag.path} ({self.compression}, chunks of '
             f'{self.chunk_size} B): {len(always)} topics at start'
-            + (', plus every discovered topic' if self.discover_all else '')
-            + (f'; {transport}' if transport else ''))
+            + (', plus every discovered topic' if self.discover_all else ''))
 
     def _validate(self) -> list[tuple[str, str]]:
         if not isinstance(self.discovery_period, (int, float)) or self.discovery_period <= 0:
@@ -374,17 +369,8 @@ def _finish(node: RecorderNode) -> None:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the recorder until SIGINT/SIGTERM, then drain and finalize the bag.
-
-    Its transport is chosen first (:mod:`debris_bag.transport`), before rclpy starts.
-    """
-    try:
-        transport = choose_transport(os.environ, Path.cwd())
-    except TransportProfileMissing as exc:
-        print(f'{NODE_NAME}: error: {exc}', file=sys.stderr, flush=True)
-        return EXIT_CONFIG_ERROR
-    return run_node(functools.partial(RecorderNode, transport=transport), NODE_NAME, args,
-                    on_exit=_finish)
+    """Run the recorder until SIGINT/SIGTERM, then drain and finalize the bag."""
+    return run_node(RecorderNode, NODE_NAME, args, on_exit=_finish)
 
 
 if __name__ == '__main__':
