@@ -7,7 +7,6 @@ from nav_msgs.msg import Odometry, Path
 import numpy as np
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from visualization_msgs.msg import MarkerArray
 import yaml
@@ -18,7 +17,8 @@ from debris_core.generator import generate_world, GeneratorConfig, world_to_dict
 from debris_core.geometry import path_clearance
 from debris_core import topics
 from debris_core.ros import contract, convert
-from debris_testing.fixtures import wait_for
+from debris_core.ros.runner import EXECUTORS, SINGLE_THREADED
+from debris_testing.fixtures import make_executor, wait_for
 from debris_queue.ordering import mission_sequence
 from debris_queue.queue_node import QueueNode
 from nmpc_controller.nmpc_node import NmpcNode
@@ -33,9 +33,9 @@ LEG = np.array([[0.0, -1.0], [3.0, -1.0]])  # m, a leg clear of the obstacle X
 class Harness:
     """A test node playing the rest of the graph: publishes inputs, records outputs."""
 
-    def __init__(self, *nodes):
+    def __init__(self, *nodes, executor: str = SINGLE_THREADED):
         self.node = rclpy.create_node('harness')
-        self.ex = SingleThreadedExecutor()
+        self.ex = make_executor(executor)
         for n in (self.node, *nodes):
             self.ex.add_node(n)
         self.nodes = nodes
@@ -95,9 +95,10 @@ def last_status(h):
     return convert.diagnostic_values(h.got['status'][-1], 'mission')
 
 
-def test_planner_plans_clear_legs_and_advances_on_capture():
+@pytest.mark.parametrize('executor', EXECUTORS)
+def test_planner_plans_clear_legs_and_advances_on_capture(executor):
     planner = planner_node()
-    h = Harness(planner)
+    h = Harness(planner, executor=executor)
     h.give_world(planner)
     h.send_odom(0.0, [0.0, 0.0, 0.0, 0.0])
     assert h.spin_until(lambda: len(h.got['path']) == 1)
@@ -150,9 +151,10 @@ def nmpc_node(**params):
     return NmpcNode(parameter_overrides=[Parameter(k, value=v) for k, v in base.items()])
 
 
-def test_nmpc_commands_within_bounds_never_nan_and_brakes_on_stale_odometry():
+@pytest.mark.parametrize('executor', EXECUTORS)
+def test_nmpc_commands_within_bounds_never_nan_and_brakes_on_stale_odometry(executor):
     nmpc = nmpc_node()
-    h = Harness(nmpc)
+    h = Harness(nmpc, executor=executor)
     h.give_leg(nmpc)
     for k in range(5):  # each sample answered by a command with its stamp (however slow)
         h.send_odom(0.1 * k, [0.0, -1.0, 0.3, 0.0])

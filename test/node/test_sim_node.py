@@ -15,13 +15,13 @@ from apf_planner.planner_node import PlannerNode
 from chaser_sim.basilisk_plant import BasiliskPlant
 from chaser_sim.orbit import OrbitParams
 from chaser_sim.sim_node import SimNode
-from debris_core.ros.runner import NodeExit
+from debris_core.ros.runner import EXECUTORS, NodeExit
 from debris_core.status import MissionStatus
 from debris_core.config import ConfigError
 from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
 from debris_core import topics
 from debris_core.ros import contract, convert
-from debris_testing.fixtures import stamp_s, wait_for
+from debris_testing.fixtures import make_executor, stamp_s, wait_for
 
 DEADLINE_S = 20.0
 N_LEO = mean_motion_from_altitude(450e3)  # rad/s
@@ -61,12 +61,13 @@ def make_sim(**params):
     return SimNode(parameter_overrides=overrides)
 
 
-def test_lockstep_steps_once_per_answered_command_and_saturates():
+@pytest.mark.parametrize('executor', EXECUTORS)
+def test_lockstep_steps_once_per_answered_command_and_saturates(executor):
     sim = make_sim(a_max=0.2, await_consumers=False, await_nodes=['commander'],
                    initial_position=[1.0, 2.0])
     helper = rclpy.create_node('commander')
     cmd = Commander(helper, (1.0, -0.1))       # x beyond the 0.2 m/s^2 thruster limit
-    ex = SingleThreadedExecutor()
+    ex = make_executor(executor)
     ex.add_node(sim)
     ex.add_node(helper)
     assert spin_until(ex, lambda: len({convert.time_ns(m.header.stamp) for m in cmd.odom}) > 20)

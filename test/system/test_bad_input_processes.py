@@ -100,3 +100,14 @@ def test_node_bad_input_is_one_line_and_exit_2(package, exe, arguments, content,
            *[a.format(bad=bad) for a in arguments]]
     code, out, err = run(cmd, tmp_path, ros_domain)
     assert_one_line(code, out, err, words)
+
+
+@pytest.mark.parametrize('package, exe, executor, words', [
+    ('apf_planner', 'planner_node', 'multi_threaded',
+     "--executor: must be one of events, single_threaded here, got 'multi_threaded'"),
+    ('debris_bag', 'recorder', 'events',
+     "--executor: must be one of single_threaded here, got 'events'"),
+], ids=['unknown', 'unsupported'])
+def test_node_bad_executor_is_one_line_and_exit_2(package, exe, executor, words, tmp_path):
+    code, out, err = run([str(executable(package, exe)), '--executor', executor], tmp_path)
+    assert_one_line(code, out, err, words)

@@ -9,7 +9,8 @@ blocked, may take a signal: the Python-level handler path is exercised too.
 Each node of the graph is then started from its installed executable WITHOUT the launcher's
 environment (no ``OPENBLAS_NUM_THREADS``/``OMP_NUM_THREADS``: NumPy's OpenBLAS starts its
 thread pool, which takes the signal), left idle (it answers a parameter service: it spins,
-with nothing to do) and sent SIGINT or SIGTERM: it exits 0 within a generous deadline.
+with nothing to do) and sent SIGINT or SIGTERM: it exits 0 within a generous deadline, on its
+default executor and (every node but the recorder) on the other one.
 """
 import os
 import subprocess
@@ -20,6 +21,7 @@ import pytest
 import yaml
 
 from debris_bringup.processes import executable
+from debris_core.ros.runner import EVENTS, SINGLE_THREADED
 from debris_testing.fixtures import DEADLINE_S, signal_once_spinning
 from debris_testing.worlds import SMALL_WORLD, write_world
 
@@ -75,19 +77,28 @@ def node_params(name: str, tmp_path) -> dict:
     return {}
 
 
+# every node on its default executor, and those that support it on the other one too
+RUNS = [(*node, None) for node in NODES] + [(*node, SINGLE_THREADED) for node in NODES
+                                            if node[2] != 'recorder']
+
+
 @pytest.mark.parametrize('signame', ['SIGINT', 'SIGTERM'])
-@pytest.mark.parametrize('package,exe,name', NODES, ids=[n for _, _, n in NODES])
+@pytest.mark.parametrize('package,exe,name,executor', RUNS,
+                         ids=[n + (f'-{e}' if e else '') for _, _, n, e in RUNS])
 def test_idle_node_started_without_the_launcher_environment_stops_on_signal(
-        package, exe, name, signame, tmp_path, ros_domain):
+        package, exe, name, executor, signame, tmp_path, ros_domain):
     params = tmp_path / 'params.yaml'
     params.write_text(yaml.safe_dump({name: {'ros__parameters': node_params(name, tmp_path)}}))
     env = {k: v for k, v in os.environ.items() if k not in THREAD_LIMITS}
     env['ROS_DOMAIN_ID'] = str(ros_domain)
     log = tmp_path / f'{name}.log'
+    own = [] if executor is None else ['--executor', executor]
     with open(log, 'wb') as out:
-        proc = subprocess.Popen([str(executable(package, exe)), '--ros-args', '--params-file',
-                                 str(params)], stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, env=env)
+        proc = subprocess.Popen([str(executable(package, exe)), *own, '--ros-args',
+                                 '--params-file', str(params)], stdout=out,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
     code, output = signal_once_spinning(proc, [name], signame, log, EXIT_DEADLINE_S)
     assert code == 0, output
     assert 'Traceback' not in output
+    expected = executor or (SINGLE_THREADED if name == 'recorder' else EVENTS)
+    assert f'spinning on the {expected} executor' in output

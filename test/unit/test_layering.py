@@ -23,6 +23,7 @@ ROS_LAYER = {
     'debris_bringup.composed', 'debris_bringup.launcher',
     'debris_core.ros.contract', 'debris_core.ros.convert', 'debris_core.ros.gates',
     'debris_core.ros.params', 'debris_core.ros.remap', 'debris_core.ros.runner',
+    'debris_core.ros.trigger',
 }
 TEST_SUPPORT = 'debris_testing'  # the tests' helpers: not a core
 

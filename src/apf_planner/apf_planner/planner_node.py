@@ -32,6 +32,7 @@ from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.gates import awaited, missing_subscribers
 from debris_core.ros.runner import run_node
+from debris_core.ros.trigger import WorkTrigger
 from debris_core.supervisor import MissionSupervisor, Observation
 
 NODE_NAME = 'apf_planner'
@@ -68,7 +69,7 @@ class PlannerNode(Node):
                                  contract.odom_qos(p.odometry.odom_reliability))
         self.create_service(SelfTest, f'~/{topics.MISSION_STATUS_SERVICE}', self._on_status_query,
                             qos_profile=contract.SERVICE_QOS)
-        self.work_gc = self.create_guard_condition(self._step)
+        self.work = WorkTrigger(self, self._step)
         self.status_awaited = awaited(self, topics.MISSION_STATUS_TOPIC, p.await_consumers,
                                       p.await_nodes)
 
@@ -104,7 +105,7 @@ class PlannerNode(Node):
             self.get_logger().warn(f'rejected odometry: {exc}', throttle_duration_sec=1.0)
             return
         self.odom = (convert.time_ns(msg.header.stamp), x)
-        self.work_gc.trigger()
+        self.work.trigger()
 
     # -- work ------------------------------------------------------------------------------
     def _step(self) -> None:

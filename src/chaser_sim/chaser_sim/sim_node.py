@@ -53,6 +53,7 @@ from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.gates import awaited, missing_subscribers
 from debris_core.ros.runner import NodeExit, run_node
+from debris_core.ros.trigger import WorkTrigger
 from debris_core.status import MissionStatus
 from debris_core.units import NS_PER_S
 
@@ -98,7 +99,7 @@ class SimNode(Node):
             qos_profile=contract.SERVICE_QOS)
         self.status_query = None        # the pending get_mission_status request (a Future)
         self.published = False          # the first odometry went out (the state is ours)
-        self.step_gc = self.create_guard_condition(self._on_step_ready)
+        self.step_work = WorkTrigger(self, self._on_step_ready)
         self.odom_awaited = awaited(self, topics.ODOM_TOPIC, p.await_consumers, p.await_nodes)
 
         if p.mode == 'lockstep':
@@ -171,7 +172,7 @@ class SimNode(Node):
         self.cmd = u
         self.cmd_stamp_ns = convert.time_ns(msg.header.stamp)
         if self.params.mode == 'lockstep' and self.cmd_stamp_ns == self.sim.t_ns:
-            self.step_gc.trigger()
+            self.step_work.trigger()
 
     # -- work ------------------------------------------------------------------------------
     def _on_step_ready(self) -> None:

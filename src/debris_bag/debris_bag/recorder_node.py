@@ -66,7 +66,7 @@ from rclpy.qos import QoSProfile
 from debris_core.config import ConfigError
 from debris_core import topics
 from debris_core.ros import contract, convert
-from debris_core.ros.runner import run_node
+from debris_core.ros.runner import run_node, SINGLE_THREADED
 from debris_bag.definitions import message_class, normalize_type_name
 from debris_bag.qos import (adapted_qos_key, BEST_EFFORT_QOS_KEY, DEFAULT_QOS_KEY,
                             describe_qos_key, LATCHED_QOS_KEY,
@@ -77,6 +77,8 @@ from debris_bag.writer import (BagWriter, BagWriterConfig, COMPRESSIONS,
                                DEFAULT_CHUNK_SIZE_BYTES as DEFAULT_CHUNK_BYTES, MAX_SEQUENCE)
 
 NODE_NAME = 'recorder'
+EXECUTORS = (SINGLE_THREADED,)  # the log times come from the message info, which rclpy's
+# events executor does not pass (debris_core.ros.runner)
 DEDUPE_WINDOW = 256          # latest messages per topic remembered to drop re-deliveries
 DRAIN_TIMEOUT_S = 2.0        # s, wall: at most this long to take pending messages at stop
 DRAIN_POLL_S = 0.05          # s, wall: no message for this long = nothing pending
@@ -370,7 +372,7 @@ def _finish(node: RecorderNode) -> None:
 
 def main(args: list[str] | None = None) -> int:
     """Run the recorder until SIGINT/SIGTERM, then drain and finalize the bag."""
-    return run_node(RecorderNode, NODE_NAME, args, on_exit=_finish)
+    return run_node(RecorderNode, NODE_NAME, args, on_exit=_finish, executors=EXECUTORS)
 
 
 if __name__ == '__main__':

@@ -13,10 +13,11 @@ its separate process would get them after ``--ros-args``::
       - {package: debris_bag, executable: recorder, ros_arguments: [--params-file, p.yaml]}
       - {package: chaser_sim, executable: sim_node, ros_arguments: [--params-file, p.yaml]}
 
-The executor is a :class:`~rclpy.executors.SingleThreadedExecutor`, as in every node process
-(:func:`debris_core.ros.runner.run_nodes` says why not the others). Messages between the nodes
-still pass the middleware (rclpy has no intra-process transport), so the lockstep
-synchronisation, the QoS and the recording are those of the separate graph.
+The executor is one every node of the graph supports (``--executor``; module doc of
+:mod:`debris_core.ros.runner`): with the recorder in the graph (as the launcher builds it)
+rclpy's ``SingleThreadedExecutor``, without it the events executor by default. Messages
+between the nodes still pass the middleware (rclpy has no intra-process transport), so the
+lockstep synchronisation, the QoS and the recording are those of the separate graph.
 
 Signals, user errors and exit statuses are :func:`debris_core.ros.runner.run_nodes`'s (as for
 one node): SIGINT/SIGTERM stop every node between two callbacks and the recorder finalizes its
@@ -36,7 +37,7 @@ import yaml
 
 from debris_bringup.params import GRAPH
 from debris_core.config import ConfigError
-from debris_core.ros.runner import EXIT_CONFIG_ERROR, OnExit, run_nodes
+from debris_core.ros.runner import EXECUTORS, EXIT_CONFIG_ERROR, OnExit, run_nodes
 from debris_core.yaml_input import load_yaml_file
 
 NAME = 'composed'
@@ -70,6 +71,11 @@ class ComposedNode:
             return cls, on_exit
         cli_args = ['--ros-args', *self.ros_arguments]
         return (lambda: cls(cli_args=cli_args, use_global_arguments=False)), on_exit
+
+    def executors(self) -> tuple[str, ...]:
+        """The executors the node supports (its module's ``EXECUTORS``, else all)."""
+        module = importlib.import_module(NODE_CLASSES[(self.package, self.executable)][0])
+        return tuple(getattr(module, 'EXECUTORS', EXECUTORS))
 
     def params_files(self) -> list[str]:
         """The ``--params-file`` paths of the node's own arguments."""
@@ -119,6 +125,9 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument('--graph', default=None,
                         help='the nodes and their ROS arguments (YAML; default: simulator, '
                              'queue, planner and NMPC, with the process\'s ROS arguments)')
+    parser.add_argument('--executor', default=None,
+                        help=f'one of {", ".join(EXECUTORS)} that every node supports '
+                             '(default: the first of them)')
     options = parser.parse_args(own)
     nodes: list[ComposedNode] = [ComposedNode(package, exe) for package, exe, _ in GRAPH]
     if options.graph is not None:
@@ -127,8 +136,11 @@ def main(args: list[str] | None = None) -> int:
         except ConfigError as exc:
             print(f'{NAME}: error: {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
-    return run_nodes([n.factory() for n in nodes], NAME, argv[:1] + ros_args,
-                     params_files=[f for n in nodes for f in n.params_files()])
+    supported = [kind for kind in EXECUTORS if all(kind in n.executors() for n in nodes)]
+    chosen = [] if options.executor is None else ['--executor', options.executor]
+    return run_nodes([n.factory() for n in nodes], NAME, argv[:1] + chosen + ros_args,
+                     params_files=[f for n in nodes for f in n.params_files()],
+                     executors=supported)
 
 
 if __name__ == '__main__':

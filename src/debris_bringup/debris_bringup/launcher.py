@@ -41,6 +41,9 @@ executor (``debris_bringup composed``, like a component container: the nodes' ow
 the arguments their processes would get; ``composed.yaml`` in the run folder lists them): the
 same lockstep flight, bit for bit, with less CPU (``make bench-graph``); the separate
 processes stay the default.
+``--executor NAME`` spins every node process that supports it on that executor (``events``,
+the nodes' default, or ``single_threaded``; :mod:`debris_core.ros.runner`); the recorder, and
+so the composed process that holds it, always runs ``single_threaded``.
 ``--view`` also starts the live view (``debris_viz live_view``: the run in Foxglove on
 ``ws://localhost:8765``, section ``live_view`` of the parameter file); without it nothing of
 the run depends on the live view or the Foxglove SDK.
@@ -62,6 +65,7 @@ parameters are :mod:`debris_bringup.params` (shared with the launch file), the p
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import importlib.util
 import json
@@ -94,7 +98,7 @@ from debris_bringup.params import (check_mode_params, check_namespace, describe_
 from debris_bringup.processes import Graph
 from debris_core import topics
 from debris_core.topics import STATE_COMPLETE, STATE_EXECUTING, STATE_PLANNING
-from debris_core.ros.runner import EXIT_REFUSED
+from debris_core.ros.runner import EVENTS, EXECUTORS, EXIT_REFUSED
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
 from debris_core.config import ConfigError
@@ -200,6 +204,8 @@ def run(args: argparse.Namespace) -> int:
     # simulator runs are isolated unless opened; flight-computer runs use the caller's network
     network = isolated_network() if simulator and not args.open_network else {}
     node_env = with_network(os.environ, network)
+    if args.executor is not None:
+        specs = [with_executor(spec, args.executor) for spec in specs]
     hosted: list[str] = []
     if args.composed:
         specs, hosted = composed_specs(specs, run_dir / COMPOSED_GRAPH)
@@ -251,6 +257,15 @@ def run(args: argparse.Namespace) -> int:
     a_max = plant.get('a_max', controller.get('nmpc', {}).get('a_max'))
     return report(run_dir, bag_dir, graph, names, plot=not args.no_plot, a_max=a_max,
                   outcome=outcome)
+
+
+def with_executor(spec: NodeSpec, executor: str) -> NodeSpec:
+    """``spec`` asking for ``executor`` (``--executor``) if its executable supports it."""
+    if (spec.package, spec.executable) in NODE_CLASSES:
+        node = ComposedNode(spec.package, spec.executable)
+        if executor not in node.executors():
+            return spec  # the recorder: single_threaded only (it needs the message info)
+    return dataclasses.replace(spec, arguments=spec.arguments + ('--executor', executor))
 
 
 def composed_specs(specs: list[NodeSpec], graph_file: Path) -> tuple[list[NodeSpec], list[str]]:
@@ -490,6 +505,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='simulator runs: the recorder and every node of the graph in '
                              'one process on one executor (debris_bringup composed); '
                              'default: one process per node')
+    parser.add_argument('--executor', default=None, choices=EXECUTORS,
+                        help='the executor of every node process that supports it (default: '
+                             'each node\'s own, events; the recorder runs single_threaded)')
     parser.add_argument('--view', action='store_true',
                         help='serve the run live to Foxglove (debris_viz live_view, default '
                              'ws://localhost:8765; section live_view of the parameter file)')
@@ -533,6 +551,9 @@ def resolve_mode(args: argparse.Namespace) -> str:
         return '--composed needs the simulator (the flight computer\'s graph is separate)'
     if args.composed and args.respawn:
         return '--respawn needs separate processes: not with --composed'
+    if args.composed and args.executor == EVENTS:
+        return ('--executor events: not with --composed (the composed process holds the '
+                'recorder, which runs single_threaded only)')
     if args.no_sim:
         if args.params is not None:
             return '--params is for simulator runs: give --fc-params with --no-sim'

@@ -9,11 +9,11 @@ The control law (the leg and its check, the reference, the solver, the control p
 dead-reckoning brake) is :class:`~nmpc_controller.controller.LegController`; this node
 converts messages, synchronises with the planner, times and publishes.
 
-The control step runs when odometry arrives (a guard condition triggered by the subscription,
-so the odometry-to-command latency is the solve time, not a timer phase), at most once per
-``control_period_s`` of odometry time. With ``sync_with_planner`` the step for an odometry
-sample waits until the planner's status for that same sample (and the path it names) has
-arrived, which makes lockstep runs repeatable; ``sync_timeout_s`` (wall) bounds the wait.
+The control step runs when odometry arrives (a work trigger of the subscription,
+:mod:`debris_core.ros.trigger`: the odometry-to-command latency is the solve time, not a
+timer phase), at most once per ``control_period_s`` of odometry time. With
+``sync_with_planner`` the step for an odometry sample waits until the planner's status for
+that same sample (and the path it names) has arrived, which makes lockstep runs repeatable; ``sync_timeout_s`` (wall) bounds the wait.
 
 Faults it survives (each counted, logged and reported on ``/nmpc/status`` and ``/diagnostics``):
 
@@ -55,6 +55,7 @@ from debris_core.ros import contract, convert
 from debris_core.ros.params import apply_changes, declare_config, reject_unknown_parameters
 from debris_core.ros.gates import awaited, missing_subscribers
 from debris_core.ros.runner import run_node
+from debris_core.ros.trigger import WorkTrigger
 from debris_core.status import MissionStatus, NmpcStatus, NO_PATH
 from debris_core.units import NS_PER_S
 from nmpc_controller.controller import ControlStep, LegController, PathRejected
@@ -109,7 +110,7 @@ class NmpcNode(Node):
                                  contract.LATCHED_QOS)
         self.create_subscription(DiagnosticArray, relative(topics.MISSION_STATUS_TOPIC),
                                  self._on_mission_status, contract.LATCHED_QOS)
-        self.work_gc = self.create_guard_condition(self._control_step)
+        self.work = WorkTrigger(self, self._control_step)
         self.cmd_awaited = awaited(self, topics.ACCEL_CMD_TOPIC, p.await_consumers,
                                    p.await_nodes)
         self.status_awaited = awaited(self, topics.NMPC_STATUS_TOPIC, p.await_consumers,
@@ -168,7 +169,7 @@ class NmpcNode(Node):
         self.odom_received_ns = self.get_clock().now().nanoseconds
         self.pending = True
         self.wait_started = None
-        self.work_gc.trigger()
+        self.work.trigger()
 
     def _on_path(self, msg: Path) -> None:
         try:
@@ -178,7 +179,7 @@ class NmpcNode(Node):
             self.get_logger().error(f'rejected path: {exc}')
             return
         self.path_candidate = (convert.time_ns(msg.header.stamp), points)
-        self.work_gc.trigger()  # checked against the obstacles in the work step
+        self.work.trigger()  # checked against the obstacles in the work step
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
         try:
@@ -187,7 +188,7 @@ class NmpcNode(Node):
             self.get_logger().error(f'rejected obstacles: {exc}')
             return
         self.obstacles_received = True
-        self.work_gc.trigger()
+        self.work.trigger()
 
     def _on_mission_status(self, msg: DiagnosticArray) -> None:
         values = convert.diagnostic_values(msg, topics.MISSION_STATUS_NAME)
@@ -200,7 +201,7 @@ class NmpcNode(Node):
             self.get_logger().warn(f'rejected {topics.MISSION_STATUS_TOPIC}: {exc}',
                                    throttle_duration_sec=1.0)
             return
-        self.work_gc.trigger()
+        self.work.trigger()
 
     # -- work ------------------------------------------------------------------------------
     def _adopt_path(self) -> None:
@@ -306,7 +307,7 @@ class NmpcNode(Node):
     def _sync_watchdog(self) -> None:
         """Wall clock: while waiting for the planner, re-evaluate the sync time-out."""
         if self.pending:
-            self.work_gc.trigger()
+            self.work.trigger()
 
     def _stale_watchdog(self) -> None:
         """Node clock: brake on dead reckoning when odometry stopped coming."""

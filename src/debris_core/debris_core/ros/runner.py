@@ -25,6 +25,24 @@ once: by ``sigwait`` if no thread can take it, else by the Python handler.
 
 A callback that must end the node for a reason (not a user mistake in a file: a state in which
 the node refuses to run) raises :class:`NodeExit`: one line on stderr, its exit status.
+
+Executors (``--executor NAME`` among the executable's own arguments, before ``--ros-args``):
+
+* ``events`` (the default where the executable supports it and rclpy has it):
+  ``rclpy.experimental.EventsExecutor``, whose wait and dispatch are C++. Measured on the
+  project's 2-core machine (``make bench-graph``; a two-process ping-pong: about 0.33 against
+  1.1 ms of CPU per message and side) it is what makes the lockstep graph fast. In this rclpy
+  (7.1.5) it refuses guard conditions (the nodes' work runs through
+  :class:`~debris_core.ros.trigger.WorkTrigger`, this module's stop through tasks), its
+  ``spin()`` ran no callback (checked: the loop here calls ``spin_once``) and it does not pass
+  a subscription's message info (the recorder, whose log times come from it, runs
+  ``single_threaded`` only).
+* ``single_threaded``: :class:`~rclpy.executors.SingleThreadedExecutor` (what ``rclpy.spin``
+  uses). Not rclpy's ``MultiThreadedExecutor``: with it the composed graph stalled for whole
+  lockstep time-outs (a work trigger not picked up until the next wake), which breaks the
+  lockstep's repeatability.
+
+An executor the executable does not support, or an unknown name, is one line and exit 2.
 """
 from __future__ import annotations
 
@@ -48,6 +66,11 @@ from debris_core.config import ConfigError
 from debris_core.yaml_input import load_yaml_file
 
 EXIT_CONFIG_ERROR = 2
+EVENTS = 'events'
+SINGLE_THREADED = 'single_threaded'
+EXECUTORS = (EVENTS, SINGLE_THREADED)
+"""The executors a node process can spin on, the preferred first."""
+SPIN_PERIOD_S = 1.0  # s, wall: the events executor's spin_once time-out (a stop wakes it)
 EXIT_REFUSED = 3  # NodeExit's default: the node refused to go on (a supervisor must not retry)
 USER_ERRORS = (ConfigError, ParameterException, InvalidParameterTypeException,
                InvalidParameterValueException)
@@ -153,36 +176,104 @@ def _pass() -> None:
     """The nudge's callback: nothing (waking the executor is the point)."""
 
 
+def _spin_executor(kind: str, first: Node):
+    """A new executor of ``kind`` (``EVENTS`` or ``SINGLE_THREADED``)."""
+    if kind == EVENTS:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=first.context)
+    return SingleThreadedExecutor(context=first.context)
+
+
+StopCallbacks = tuple[Callable[[], None], Callable[[], None]]
+
+
+def _stop_callbacks(kind: str, spinner, first: Node) -> StopCallbacks:
+    """What stops the executor and what merely wakes it, callable from any thread.
+
+    Single-threaded: two guard conditions of the first node. Events (no guard conditions):
+    tasks of the executor, which wake its ``spin_once`` (checked from another thread).
+    """
+    if kind == EVENTS:
+        return (lambda: spinner.create_task(_raise_interrupt),
+                lambda: spinner.create_task(_pass))
+    wake = first.create_guard_condition(_raise_interrupt)
+    nudge = first.create_guard_condition(_pass)  # the pending Python handler then runs
+    return wake.trigger, nudge.trigger
+
+
 NodeFactory = Callable[[], Node]
 OnExit = Callable[[Node], None]
 
 
+def events_executor_available() -> bool:
+    """Does this rclpy have ``rclpy.experimental.EventsExecutor``?"""
+    try:
+        from rclpy.experimental import EventsExecutor  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def executor_choice(argv: Sequence[str], supported: Sequence[str] = EXECUTORS) -> str:
+    """The executor named by ``--executor`` among ``argv``'s own (non-ROS) arguments.
+
+    Without the option: the first of ``supported`` this rclpy has. ``ConfigError`` (one line)
+    for a name that is not in ``supported`` or an executor this rclpy lacks.
+    """
+    own, in_ros_args = [], False
+    for arg in argv[1:]:  # the executable's own: outside every --ros-args ... -- block
+        if arg == '--ros-args':
+            in_ros_args = True
+        elif in_ros_args and arg == '--':
+            in_ros_args = False
+        elif not in_ros_args:
+            own.append(arg)
+    choice = None
+    for i, arg in enumerate(own):
+        if arg == '--executor':
+            if i + 1 >= len(own):
+                raise ConfigError(f'--executor: needs a value (one of {", ".join(supported)})')
+            choice = own[i + 1]
+        elif arg.startswith('--executor='):
+            choice = arg.split('=', 1)[1]
+    have_events = events_executor_available()
+    if choice is None:
+        usable = [kind for kind in supported if kind != EVENTS or have_events]
+        return usable[0] if usable else SINGLE_THREADED
+    if choice not in supported:
+        raise ConfigError(f'--executor: must be one of {", ".join(supported)} here, '
+                          f'got {choice!r}')
+    if choice == EVENTS and not have_events:
+        raise ConfigError('--executor: events needs rclpy.experimental.EventsExecutor, which '
+                          'this rclpy does not have (use single_threaded)')
+    return choice
+
+
 def run_node(factory: NodeFactory, name: str, args: list[str] | None = None,
-             on_exit: OnExit | None = None) -> int:
+             on_exit: OnExit | None = None, executors: Sequence[str] = EXECUTORS) -> int:
     """Initialise rclpy, build the node with ``factory`` and spin it until a signal.
 
-    Returns the exit status: 0 after a signal, 2 for a user error at construction, a
-    :class:`NodeExit`'s code when a callback ended the node.
+    ``executors`` are the executors the node supports, its default first (module doc).
+    Returns the exit status: 0 after a signal, 2 for a user error at construction (or a bad
+    ``--executor``), a :class:`NodeExit`'s code when a callback ended the node.
     """
-    return run_nodes([(factory, on_exit)], name, args)
+    return run_nodes([(factory, on_exit)], name, args, executors=executors)
 
 
 def run_nodes(nodes: Sequence[tuple[NodeFactory, OnExit | None]], name: str,
-              args: list[str] | None = None, params_files: Sequence[str] = ()) -> int:
+              args: list[str] | None = None, params_files: Sequence[str] = (),
+              executors: Sequence[str] = EXECUTORS) -> int:
     """:func:`run_node` for several nodes in one process, spun on one executor.
 
     ``nodes`` are built in order (each ``on_exit`` runs after spinning, in the same order);
     ``params_files`` are checked like the ``--params-file`` paths of ``args`` (nodes built
-    with their own arguments name theirs). A user error in any constructor is one line and
-    exit status 2. The executor is a :class:`~rclpy.executors.SingleThreadedExecutor` (what
-    ``rclpy.spin`` uses). Not rclpy's ``MultiThreadedExecutor``: with it the composed graph
-    stalled for whole lockstep time-outs (a work trigger not picked up until the next wake),
-    which breaks the lockstep's repeatability; not ``rclpy.experimental.EventsExecutor``: in
-    this rclpy (7.1.5) it refuses guard conditions, which every node's work step and this
-    module's stop use.
+    with their own arguments name theirs); ``executors`` are those every node supports. A
+    user error in any constructor is one line and exit status 2.
     """
+    argv = list(sys.argv if args is None else args)
     try:
-        for path in [*_params_files(sys.argv if args is None else args), *params_files]:
+        kind = executor_choice(argv, executors)
+        for path in [*_params_files(argv), *params_files]:
             load_yaml_file(path, 'parameter file')  # one line for any byte stream
     except ConfigError as exc:
         print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
@@ -207,14 +298,16 @@ def run_nodes(nodes: Sequence[tuple[NodeFactory, OnExit | None]], name: str,
         except _rclpy.RCLError as exc:  # a node's own ROS arguments
             print(f'{name}: error: {_rcl_message(exc)}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
-        first = built[0][0]
-        wake = first.create_guard_condition(_raise_interrupt)
-        nudge = first.create_guard_condition(_pass)  # the pending Python handler then runs
-        spinner = SingleThreadedExecutor()
+        built[0][0].get_logger().info(f'spinning on the {kind} executor')
+        spinner = _spin_executor(kind, built[0][0])
         for node, _ in built:
             spinner.add_node(node)
-        if stop.attach(wake.trigger, nudge.trigger):
-            spinner.spin()
+        if stop.attach(*_stop_callbacks(kind, spinner, built[0][0])):
+            if kind == EVENTS:
+                while spinner.context.ok():  # not spin(): it ran no callback (module doc)
+                    spinner.spin_once(timeout_sec=SPIN_PERIOD_S)
+            else:
+                spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except NodeExit as exc:
