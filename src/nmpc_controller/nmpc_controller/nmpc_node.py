@@ -13,7 +13,8 @@ The control step runs when odometry arrives (a work trigger of the subscription,
 :mod:`debris_core.ros.trigger`: the odometry-to-command latency is the solve time, not a
 timer phase), at most once per ``control_period_s`` of odometry time. With
 ``sync_with_planner`` the step for an odometry sample waits until the planner's status for
-that same sample (and the path it names) has arrived, which makes lockstep runs repeatable; ``sync_timeout_s`` (wall) bounds the wait.
+that same sample (and the path it names) has arrived, which makes lockstep runs repeatable;
+``sync_timeout_s`` (wall) bounds the wait.
 
 Faults it survives (each counted, logged and reported on ``/nmpc/status`` and ``/diagnostics``):
 
