@@ -65,7 +65,8 @@ from machine import cpu_model  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 RESULT_PATH = REPO / 'bench' / 'results' / 'graph.json'
-MODES = {'separate': [], 'composed': ['--composed']}
+MODES = {'separate': [], 'separate, single_threaded': ['--executor', 'single_threaded'],
+         'composed': ['--composed']}
 TIMEOUT_S = 600.0  # s, wall: one run's limit (the launcher's --timeout)
 
 
