@@ -12,9 +12,9 @@ from std_msgs.msg import Empty
 
 from debris_core.config import ConfigError
 from debris_core.ros.runner import (EVENTS, events_executor_available, executor_choice,
-                                    EXECUTORS, SINGLE_THREADED)
+                                    EXECUTORS, make_executor, SINGLE_THREADED)
 from debris_core.ros.trigger import WorkTrigger
-from debris_testing.fixtures import make_executor, wait_for
+from debris_testing.fixtures import wait_for
 
 
 class Worker:

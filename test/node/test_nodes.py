@@ -17,8 +17,8 @@ from debris_core.generator import generate_world, GeneratorConfig, world_to_dict
 from debris_core.geometry import path_clearance
 from debris_core import topics
 from debris_core.ros import contract, convert
-from debris_core.ros.runner import EXECUTORS, SINGLE_THREADED
-from debris_testing.fixtures import make_executor, wait_for
+from debris_core.ros.runner import EXECUTORS, make_executor, SINGLE_THREADED
+from debris_testing.fixtures import wait_for
 from debris_queue.ordering import mission_sequence
 from debris_queue.queue_node import QueueNode
 from nmpc_controller.nmpc_node import NmpcNode

@@ -15,13 +15,13 @@ from apf_planner.planner_node import PlannerNode
 from chaser_sim.basilisk_plant import BasiliskPlant
 from chaser_sim.orbit import OrbitParams
 from chaser_sim.sim_node import SimNode
-from debris_core.ros.runner import EXECUTORS, NodeExit
+from debris_core.ros.runner import EXECUTORS, make_executor, NodeExit
 from debris_core.status import MissionStatus
 from debris_core.config import ConfigError
 from debris_core.dynamics import clohessy_wiltshire, mean_motion_from_altitude
 from debris_core import topics
 from debris_core.ros import contract, convert
-from debris_testing.fixtures import make_executor, stamp_s, wait_for
+from debris_testing.fixtures import stamp_s, wait_for
 
 DEADLINE_S = 20.0
 N_LEO = mean_motion_from_altitude(450e3)  # rad/s

@@ -143,6 +143,7 @@ def test_bad_graph_file_is_one_line_and_exit_2(text, words, tmp_path):
 @pytest.mark.parametrize('extra, words', [
     (['--no-sim'], '--composed needs the simulator'),
     (['--respawn', 'apf_planner'], '--respawn needs separate processes'),
+    (['--executor', 'events'], 'the recorder, which runs single_threaded only'),
 ])
 def test_launcher_composed_option_conflicts_are_one_line_and_exit_2(extra, words, tmp_path,
                                                                     capsys):

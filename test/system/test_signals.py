@@ -21,7 +21,8 @@ import pytest
 import yaml
 
 from debris_bringup.processes import executable
-from debris_core.ros.runner import EVENTS, SINGLE_THREADED
+from debris_bag import recorder_node
+from debris_core.ros.runner import EXECUTORS
 from debris_testing.fixtures import DEADLINE_S, signal_once_spinning
 from debris_testing.worlds import SMALL_WORLD, write_world
 
@@ -77,9 +78,12 @@ def node_params(name: str, tmp_path) -> dict:
     return {}
 
 
-# every node on its default executor, and those that support it on the other one too
-RUNS = [(*node, None) for node in NODES] + [(*node, SINGLE_THREADED) for node in NODES
-                                            if node[2] != 'recorder']
+# the executors each node supports, its default first (the recorder: single_threaded only)
+SUPPORTED = {name: recorder_node.EXECUTORS if name == recorder_node.NODE_NAME else EXECUTORS
+             for _, _, name in NODES}
+# every node on its default executor, and those that support another one on that too
+RUNS = [(*node, None) for node in NODES] + [(*node, kind) for node in NODES
+                                            for kind in SUPPORTED[node[2]][1:]]
 
 
 @pytest.mark.parametrize('signame', ['SIGINT', 'SIGTERM'])
@@ -100,5 +104,5 @@ def test_idle_node_started_without_the_launcher_environment_stops_on_signal(
     code, output = signal_once_spinning(proc, [name], signame, log, EXIT_DEADLINE_S)
     assert code == 0, output
     assert 'Traceback' not in output
-    expected = executor or (SINGLE_THREADED if name == 'recorder' else EVENTS)
+    expected = executor or SUPPORTED[name][0]
     assert f'spinning on the {expected} executor' in output

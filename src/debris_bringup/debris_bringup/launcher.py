@@ -98,7 +98,7 @@ from debris_bringup.params import (check_mode_params, check_namespace, describe_
 from debris_bringup.processes import Graph
 from debris_core import topics
 from debris_core.topics import STATE_COMPLETE, STATE_EXECUTING, STATE_PLANNING
-from debris_core.ros.runner import EVENTS, EXECUTORS, EXIT_REFUSED
+from debris_core.ros.runner import EXECUTORS, EXIT_REFUSED
 from debris_core.ros import contract
 from debris_core.ros.convert import diagnostic_values
 from debris_core.config import ConfigError
@@ -551,9 +551,10 @@ def resolve_mode(args: argparse.Namespace) -> str:
         return '--composed needs the simulator (the flight computer\'s graph is separate)'
     if args.composed and args.respawn:
         return '--respawn needs separate processes: not with --composed'
-    if args.composed and args.executor == EVENTS:
-        return ('--executor events: not with --composed (the composed process holds the '
-                'recorder, which runs single_threaded only)')
+    recorder_runs = ComposedNode(*RECORDER[:2]).executors()
+    if args.composed and args.executor is not None and args.executor not in recorder_runs:
+        return (f'--executor {args.executor}: not with --composed (the composed process holds '
+                f'the recorder, which runs {", ".join(recorder_runs)} only)')
     if args.no_sim:
         if args.params is not None:
             return '--params is for simulator runs: give --fc-params with --no-sim'

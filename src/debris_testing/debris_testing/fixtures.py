@@ -10,10 +10,7 @@ from typing import Callable, Iterator, TypeVar
 from builtin_interfaces.msg import Time
 from rcl_interfaces.srv import ListParameters
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-
-from debris_core.ros.runner import EVENTS, SINGLE_THREADED
 
 DEADLINE_S = 30.0  # s, wall: generous bound for every wait (2 shared cores)
 POLL_S = 0.05      # s, wall
@@ -33,16 +30,6 @@ def rclpy_context(domain_id: int | None = None) -> Iterator[None]:
         yield
     finally:
         rclpy.try_shutdown()
-
-
-def make_executor(kind: str):
-    """A new executor of ``kind``, one of :data:`debris_core.ros.runner.EXECUTORS`."""
-    if kind == EVENTS:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    if kind == SINGLE_THREADED:
-        return SingleThreadedExecutor()
-    raise ValueError(f'unknown executor {kind!r}')
 
 
 def wait_for(predicate: Callable[[], T], what: str, deadline_s: float = DEADLINE_S,

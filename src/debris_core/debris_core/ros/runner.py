@@ -55,6 +55,7 @@ import threading
 from typing import Callable, Sequence
 
 import rclpy
+from rclpy.context import Context
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -176,29 +177,37 @@ def _pass() -> None:
     """The nudge's callback: nothing (waking the executor is the point)."""
 
 
-def _spin_executor(kind: str, first: Node):
-    """A new executor of ``kind`` (``EVENTS`` or ``SINGLE_THREADED``)."""
+def make_executor(kind: str, context: Context | None = None):
+    """A new executor of ``kind`` (one of :data:`EXECUTORS`) on ``context`` (default: rclpy's)."""
     if kind == EVENTS:
         from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=first.context)
-    return SingleThreadedExecutor(context=first.context)
+        return EventsExecutor(context=context)
+    if kind == SINGLE_THREADED:
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f'unknown executor {kind!r} (one of {", ".join(EXECUTORS)})')
 
 
-StopCallbacks = tuple[Callable[[], None], Callable[[], None]]
+Spinning = tuple[Callable[[], None], Callable[[], None], Callable[[], None]]
 
 
-def _stop_callbacks(kind: str, spinner, first: Node) -> StopCallbacks:
-    """What stops the executor and what merely wakes it, callable from any thread.
+def _spinning(kind: str, spinner, first: Node) -> Spinning:
+    """What stops ``spinner`` and what merely wakes it (callable from any thread), and its
+    spin loop.
 
-    Single-threaded: two guard conditions of the first node. Events (no guard conditions):
-    tasks of the executor, which wake its ``spin_once`` (checked from another thread).
+    Single-threaded: two guard conditions of the first node, ``spin()``. Events (no guard
+    conditions): tasks of the executor, which wake its ``spin_once`` (checked from another
+    thread), and a ``spin_once`` loop (its ``spin()`` ran no callback: module doc).
     """
-    if kind == EVENTS:
-        return (lambda: spinner.create_task(_raise_interrupt),
-                lambda: spinner.create_task(_pass))
-    wake = first.create_guard_condition(_raise_interrupt)
-    nudge = first.create_guard_condition(_pass)  # the pending Python handler then runs
-    return wake.trigger, nudge.trigger
+    if kind == SINGLE_THREADED:
+        wake = first.create_guard_condition(_raise_interrupt)
+        nudge = first.create_guard_condition(_pass)  # the pending Python handler then runs
+        return wake.trigger, nudge.trigger, spinner.spin
+
+    def spin() -> None:
+        while spinner.context.ok():
+            spinner.spin_once(timeout_sec=SPIN_PERIOD_S)
+    return (lambda: spinner.create_task(_raise_interrupt),
+            lambda: spinner.create_task(_pass), spin)
 
 
 NodeFactory = Callable[[], Node]
@@ -239,7 +248,10 @@ def executor_choice(argv: Sequence[str], supported: Sequence[str] = EXECUTORS) -
     have_events = events_executor_available()
     if choice is None:
         usable = [kind for kind in supported if kind != EVENTS or have_events]
-        return usable[0] if usable else SINGLE_THREADED
+        if not usable:
+            raise ConfigError(f'no executor: this one needs {", ".join(supported)}, which this '
+                              'rclpy does not have')
+        return usable[0]
     if choice not in supported:
         raise ConfigError(f'--executor: must be one of {", ".join(supported)} here, '
                           f'got {choice!r}')
@@ -299,15 +311,12 @@ def run_nodes(nodes: Sequence[tuple[NodeFactory, OnExit | None]], name: str,
             print(f'{name}: error: {_rcl_message(exc)}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
         built[0][0].get_logger().info(f'spinning on the {kind} executor')
-        spinner = _spin_executor(kind, built[0][0])
+        spinner = make_executor(kind, built[0][0].context)
         for node, _ in built:
             spinner.add_node(node)
-        if stop.attach(*_stop_callbacks(kind, spinner, built[0][0])):
-            if kind == EVENTS:
-                while spinner.context.ok():  # not spin(): it ran no callback (module doc)
-                    spinner.spin_once(timeout_sec=SPIN_PERIOD_S)
-            else:
-                spinner.spin()
+        wake, nudge, spin = _spinning(kind, spinner, built[0][0])
+        if stop.attach(wake, nudge):
+            spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except NodeExit as exc:
