@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV := .venv
 STAMP := $(VENV)/.requirements-installed
 BUILD_STAMP := install/.built
-SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' \
+SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' -o -name '*.c' \
     -o -name 'README.md' | sort) \
     $(wildcard config/*.yaml) $(shell find interfaces -type f | sort)
 ENV := source scripts/env.sh &&

@@ -45,8 +45,9 @@ WAYPOINTS = np.array([[0.0, 0.0], [3.0, 1.0], [5.0, -0.5], [7.5, 1.0]])  # m, ma
 V_CRUISE = 0.3  # m/s
 A_REF = 0.05  # m/s^2, reference ramp and braking (below the 0.2 m/s^2 thruster bound)
 RESULT_PATH = Path(__file__).resolve().parent / 'results' / 'nmpc.json'
-PROJECT = 'project (sqp_daqp, RTI)'
-PREVIOUS = 'sqp_qpoases, RTI (the previous default)'
+PROJECT = 'project (sqp_daqp, RTI, compiled kernel)'
+PREVIOUS = 'sqp_daqp, RTI, NumPy kernel (the previous default)'
+QPOASES = 'sqp_qpoases, RTI'
 IPOPT = 'casadi_ipopt'
 DO_MPC = 'do_mpc'
 
@@ -239,7 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     variants = [
         (PROJECT, base),
         (IPOPT, NmpcConfig(max_obstacles=N_OBSTACLES, solver='ipopt', rti=False)),
-        (PREVIOUS, NmpcConfig(max_obstacles=N_OBSTACLES, solver='sqp_qpoases')),
+        (PREVIOUS, NmpcConfig(max_obstacles=N_OBSTACLES, rti_kernel='numpy')),
+        (QPOASES, NmpcConfig(max_obstacles=N_OBSTACLES, solver='sqp_qpoases')),
     ]
     if not args.quick:
         variants += [
@@ -270,7 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     result = {'machine': machine_info(do_mpc_ctrl.version), 'solvers': solvers,
               'ratio_ipopt': solvers[IPOPT]['median_ms'] / project,
               'ratio_do_mpc': solvers[DO_MPC]['median_ms'] / project,
-              'ratio_previous': solvers[PREVIOUS]['median_ms'] / project}
+              'ratio_previous': solvers[PREVIOUS]['median_ms'] / project,
+              'ratio_qpoases': solvers[QPOASES]['median_ms'] / project}
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(result, indent=2) + '\n', encoding='utf-8')
 
@@ -291,7 +294,8 @@ def main(argv: list[str] | None = None) -> int:
               f"| {run.controller.fallbacks} |")
     print(f"\nIPOPT median / project median: {result['ratio_ipopt']:.1f}x; "
           f"do-mpc median / project median: {result['ratio_do_mpc']:.1f}x; "
-          f"previous default (qpOASES) / project: {result['ratio_previous']:.1f}x "
+          f"previous default (NumPy kernel) / project: {result['ratio_previous']:.1f}x; "
+          f"qpOASES / project: {result['ratio_qpoases']:.1f}x "
           f"(load average {result['machine']['load_average_1m']:.2f}; wall {t_wall:.1f} s; "
           f"written {args.output})")
     cpu = {run.name: float(np.median(run.cpu_times)) for run in runs}

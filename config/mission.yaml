@@ -66,6 +66,7 @@ nmpc_controller:
       keepout_margin: 0.1       # m
       max_obstacles: 8
       solver: sqp_daqp        # condensed QP, DAQP hot start (make bench-nmpc)
+      rti_kernel: compiled    # the arithmetic around DAQP in C (numpy: the same in NumPy)
       rti: true               # one SQP step per control period (real-time iteration)
 
 recorder:

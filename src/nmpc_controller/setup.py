@@ -1,5 +1,5 @@
 """Build script of the ament_python package nmpc_controller."""
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE_NAME = 'nmpc_controller'
 
@@ -11,8 +11,12 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         ('share/' + PACKAGE_NAME, ['package.xml', 'README.md']),
     ],
+    # the per-period arithmetic of the DAQP real-time iteration, in C (Python's C API only)
+    ext_modules=[Extension(PACKAGE_NAME + '._rti_kernel',
+                           sources=[PACKAGE_NAME + '/_rti_kernel.c'],
+                           extra_compile_args=['-O3', '-std=c99'])],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='Debris GNC maintainers',
     maintainer_email='maintainers@debris-gnc.org',
     description='NMPC node (CasADi): tracks the leg under thruster saturation and keep-out.',

@@ -251,11 +251,22 @@ def test_rate_ten_with_start_duration_and_clock(bag, ros_domain):
 def test_regress_records_the_new_controller_answers_and_compares(bag, ros_domain, tmp_path):
     node = rclpy.create_node('replay_test_controller')
     cmd_pub = node.create_publisher(AccelStamped, '/chaser/accel_cmd', VOLATILE_QOS)
+    held = []   # answers before the command publisher matched the recording
+
+    def answer_when_matched() -> None:
+        # as the NMPC node's await_nodes: a volatile answer sent before the publisher matched
+        # the replay's recording subscription is lost (its matching ends in this process)
+        if held and cmd_pub.get_subscription_count() > 0:
+            for message in held:
+                cmd_pub.publish(message)
+            held.clear()
 
     def on_odom(msg: Odometry) -> None:   # the "new controller": a_x = 0.02 * x
-        cmd_pub.publish(accel(msg.header.stamp, 0.02 * msg.pose.pose.position.x))
+        held.append(accel(msg.header.stamp, 0.02 * msg.pose.pose.position.x))
+        answer_when_matched()
 
     node.create_subscription(Odometry, '/chaser/odom', on_odom, VOLATILE_QOS)
+    node.create_timer(POLL_S, answer_when_matched)
     inbox = Inbox(node, {'/test/chatter': (String, VOLATILE_QOS),
                          '/debris/obstacles': (MarkerArray, contract.LATCHED_QOS)})
     out = tmp_path / 'regression'

@@ -391,3 +391,64 @@ def test_daqp_rti_step_in_3d_with_the_orbital_model():
                  for solver in ('sqp_qpoases', 'sqp_daqp')]
         assert all(p.success for p in plans), [p.status for p in plans]
         np.testing.assert_allclose(plans[1].u_plan, plans[0].u_plan, atol=1e-9)
+
+
+@pytest.mark.parametrize('dim, n_obs', [(2, 0), (2, 5), (2, 12), (3, 4), (3, 11)])
+def test_compiled_rti_kernel_flies_as_the_numpy_one(dim, n_obs):
+    # hot-started closed loops through random fields (fewer spheres than slots, more): the C
+    # arithmetic around DAQP gives the NumPy path's commands, states and slacks to rounding
+    rng = np.random.default_rng(40 + 10 * dim + n_obs)
+    x0 = np.zeros(2 * dim)
+    goal = np.full(dim, 3.0)
+    centers = rng.uniform(0.5, 2.5, (n_obs, dim))
+    radii = rng.uniform(0.1, 0.3, n_obs)
+    flights = [closed_loop(NmpcSolver(NmpcConfig(rti_kernel=kernel), dim), x0,
+                           leader(PathReference(np.array([np.zeros(dim), goal]), 0.3, 0.05)),
+                           centers, radii, 150, dim=dim)
+               for kernel in ('compiled', 'numpy')]  # a reference each (it is stateful)
+    (x_c, u_c, res_c), (x_n, u_n, res_n) = flights
+    assert all(r.success for r in res_c) and all(r.success for r in res_n)
+    np.testing.assert_allclose(u_c, u_n, atol=1e-9)
+    np.testing.assert_allclose(x_c, x_n, atol=1e-9)
+    for a, b in zip(res_c, res_n):
+        np.testing.assert_array_equal(a.obstacle_indices, b.obstacle_indices)
+        np.testing.assert_allclose(a.x_plan, b.x_plan, atol=1e-9)
+        np.testing.assert_allclose(a.u_plan, b.u_plan, atol=1e-9)
+        assert a.max_slack_m == pytest.approx(b.max_slack_m, abs=1e-9)
+        assert np.all(np.abs(a.u_plan) <= A_MAX)
+
+
+def test_compiled_rti_kernel_takes_non_contiguous_inputs():
+    # views with strides (a caller's slices) are accepted and give the contiguous answer
+    x0, u_prev, ref_pos, ref_vel, centers, radii = fixed_problem()
+    wide = np.zeros((N, 4))
+    wide[:, ::2] = ref_pos
+    sphere_cols = np.zeros((2, 4))
+    sphere_cols[:, 1::2] = centers
+    strided = (np.repeat(x0, 2)[::2], u_prev, wide[:, ::2], ref_vel, sphere_cols[:, 1::2],
+               np.repeat(radii, 2)[::2])
+    assert not strided[0].flags.c_contiguous and not strided[4].flags.c_contiguous
+    plain = NmpcSolver(NmpcConfig(), 2).solve(x0, u_prev, ref_pos, ref_vel, centers, radii)
+    views = NmpcSolver(NmpcConfig(), 2).solve(*strided)
+    np.testing.assert_array_equal(views.u_plan, plain.u_plan)
+
+
+def test_compiled_rti_kernel_rejects_wrong_buffers():
+    from nmpc_controller import _rti_kernel
+    pos, offset = np.zeros((N, 2)), np.zeros((N, 2))
+    good = dict(x0=np.zeros(4), guess=np.zeros(60), phi=np.zeros((N * 2, 4)),
+                g=np.zeros((N * 2, 60)))
+    _rti_kernel.guess_positions(N, 2, 60, *good.values(), pos, offset)
+    with pytest.raises(ValueError, match='guess must hold 60 values, got 59'):
+        _rti_kernel.guess_positions(N, 2, 60, good['x0'], np.zeros(59), good['phi'],
+                                    good['g'], pos, offset)
+    with pytest.raises(ValueError, match='x0 must be a float64 array'):
+        _rti_kernel.guess_positions(N, 2, 60, np.zeros(4, dtype=np.float32), good['guess'],
+                                    good['phi'], good['g'], pos, offset)
+    with pytest.raises(ValueError, match='pos must be a C-contiguous writable'):
+        _rti_kernel.guess_positions(N, 2, 60, *good.values(), np.zeros((2, N)).T, offset)
+    with pytest.raises(ValueError, match='chosen index 3 is outside 0..1'):
+        _rti_kernel.fill_slots(8, 2, 2, np.zeros((2, 2)), np.ones(2), np.array([0, 3]), 0.1,
+                               1.0e3, np.zeros(4), np.zeros((8, 2)), np.zeros(8))
+    with pytest.raises(ValueError, match='rti_kernel must be one of'):
+        NmpcConfig(rti_kernel='fortran')

@@ -17,6 +17,13 @@ measured 4-5x the cost of the whole hot-started solve); its working set is kept 
 period to the next (hot start). The solution is the same QP's: ``w = R^-1 y``; multipliers are
 unchanged by the change of variables.
 
+The arithmetic around the solve (the guess's positions, the keep-out rows and their bounds,
+the clipped plan and its states) runs in C (``nmpc_controller._rti_kernel``, built with the
+package) with ``kernel='compiled'`` (the default) or in NumPy with ``kernel='numpy'`` (the
+previous path, kept for ``make bench-nmpc`` and as the reference of the unit tests): the same
+arithmetic, equal to rounding. On a problem of this size each NumPy call costs more in
+dispatch than in flops (about 20 calls per period, 150-250 us on the project's machine).
+
 DAQP (Arnström, Bemporad, Axehill; MIT licence) is a dual active-set solver for dense QPs
 of real-time MPC; ``bench/nmpc_bench.py`` measures this path against qpOASES through CasADi.
 """
@@ -26,7 +33,8 @@ import daqp
 import numpy as np
 
 from debris_core.checks import all_finite
-from nmpc_controller.ocp import CondensedQp, DISTANCE_EPS_M2
+from nmpc_controller import _rti_kernel
+from nmpc_controller.ocp import CondensedQp, DISTANCE_EPS_M2, RTI_KERNELS
 
 DAQP_INF = 1.0e30  # DAQP's "no bound" (its internal infinity)
 DAQP_PRIMAL_TOL = 1.0e-9  # constraint violation DAQP accepts (its default 1e-6: m, m/s^2)
@@ -40,9 +48,13 @@ DAQP_STATUS = {flag: f'RTI step: DAQP {text}' for flag, text in (  # exit flag -
 class DaqpRti:
     """The DAQP solve of one RTI step of a ``CondensedQp`` with ``n_obs`` keep-out slots."""
 
-    def __init__(self, qp: CondensedQp, n_obs: int, a_max: float) -> None:
+    def __init__(self, qp: CondensedQp, n_obs: int, a_max: float,
+                 kernel: str = RTI_KERNELS[0]) -> None:
+        if kernel not in RTI_KERNELS:
+            raise ValueError(f'kernel must be one of {RTI_KERNELS}, got {kernel!r}')
         n_steps, dim, n_var = qp.pos_control.shape
-        self.n_steps, self.dim, self.n_var = n_steps, dim, n_var
+        self.n_steps, self.dim, self.n_var, self.n_obs = n_steps, dim, n_var, n_obs
+        self.compiled = kernel == 'compiled'
         try:
             r_upper = np.linalg.cholesky(qp.hessian).T  # H = R' R, R upper triangular
         except np.linalg.LinAlgError:
@@ -53,7 +65,10 @@ class DaqpRti:
         self._r_inv = r_inv
         self._f_param = np.linalg.solve(r_upper.T, qp.grad_param)  # R^-T Q, (n_var, p_ref)
         self._f_const = np.linalg.solve(r_upper.T, qp.grad_const)  # R^-T c
-        self._pos_state = qp.pos_state.reshape(n_steps * dim, -1)  # (N dim, 2 dim)
+        self._pos_state = np.ascontiguousarray(qp.pos_state.reshape(n_steps * dim, -1))
+        self._pos_control = np.ascontiguousarray(qp.pos_control)  # G, (N, dim, n_var)
+        self._pos = np.zeros((n_steps, dim))  # the guess's positions (compiled), m
+        self._offset_pos = np.zeros((n_steps, dim))  # G w0 (compiled), m
         # G padded with a zero row per stage, (N (dim + 1), n_var): G w0 lands in _offset
         self._pos_w = np.concatenate([qp.pos_control, np.zeros((n_steps, 1, n_var))],
                                      axis=1).reshape(n_steps * (dim + 1), n_var)
@@ -88,7 +103,12 @@ class DaqpRti:
 
     def guess_positions(self, x0: np.ndarray, w_guess: np.ndarray) -> np.ndarray:
         """Positions of the guess at steps 1..N, (N, dim), m; keeps their part due to the
-        commands for ``solve``."""
+        commands for ``solve`` (compiled: the array is reused by the next call)."""
+        if self.compiled:
+            _rti_kernel.guess_positions(self.n_steps, self.dim, self.n_var, x0, w_guess,
+                                        self._pos_state, self._pos_control, self._pos,
+                                        self._offset_pos)
+            return self._pos
         np.matmul(self._pos_w, w_guess, out=self._offset.reshape(-1))
         pos = (self._pos_state @ x0).reshape(self.n_steps, self.dim)
         pos += self._offset[:, :self.dim, 0]
@@ -104,18 +124,12 @@ class DaqpRti:
         ``centers`` (n_obs, dim) and ``radii`` (n_obs,) fill every keep-out slot (inflated
         radii, m).
         """
-        diff, dist, normal, dim = self._diff, self._dist, self._normal, self.dim
-        np.subtract(pos_guess[:, None, :], centers[None, :, :], out=diff)
-        np.einsum('nkd,nkd->nk', diff, diff, out=dist)
-        dist += DISTANCE_EPS_M2
-        np.sqrt(dist, out=dist)
-        np.divide(diff, dist[:, :, None], out=normal[:, :, :dim])
-        np.matmul(normal, self._rows_y, out=self._m_keep)
-        # A w >= A w0 - g(w0): the slack terms cancel, leaving n' G w0 - dist + r
-        lower = self._lower_keep
-        np.matmul(normal, self._offset, out=lower[:, :, None])
-        lower -= dist
-        lower += radii
+        if self.compiled:  # the same rows and bounds as below, in C
+            _rti_kernel.keepout_rows(self.n_steps, self.dim, self.n_obs, self.n_var, pos_guess,
+                                     self._offset_pos, centers, radii, self._rows_y,
+                                     DISTANCE_EPS_M2, self._m_keep, self._lower_keep)
+        else:
+            self._keepout_rows_numpy(pos_guess, centers, radii)
         f = self._f
         np.matmul(self._f_param, cost_param, out=f)
         f += self._f_const
@@ -138,3 +152,19 @@ class DaqpRti:
             return False
         np.matmul(self._r_inv, y, out=out)
         return True
+
+    def _keepout_rows_numpy(self, pos_guess: np.ndarray, centers: np.ndarray,
+                            radii: np.ndarray) -> None:
+        """The keep-out rows ``[n_kj, 1]' rows_y[k]`` and their lower bounds, in NumPy."""
+        diff, dist, normal, dim = self._diff, self._dist, self._normal, self.dim
+        np.subtract(pos_guess[:, None, :], centers[None, :, :], out=diff)
+        np.einsum('nkd,nkd->nk', diff, diff, out=dist)
+        dist += DISTANCE_EPS_M2
+        np.sqrt(dist, out=dist)
+        np.divide(diff, dist[:, :, None], out=normal[:, :, :dim])
+        np.matmul(normal, self._rows_y, out=self._m_keep)
+        # A w >= A w0 - g(w0): the slack terms cancel, leaving n' G w0 - dist + r
+        lower = self._lower_keep
+        np.matmul(normal, self._offset, out=lower[:, :, None])
+        lower -= dist
+        lower += radii

@@ -72,6 +72,9 @@ SOLVERS = ('sqp_daqp', 'sqp_qpoases', 'sqp_hpipm', 'ipopt', 'fatrop')
 STRUCTURED_SOLVERS = ('sqp_hpipm', 'ipopt', 'fatrop')
 SQP_SOLVERS = ('sqp_daqp', 'sqp_qpoases', 'sqp_hpipm')
 HPIPM_MODES = ('speed_abs', 'speed', 'balance', 'robust')
+RTI_KERNELS = ('compiled', 'numpy')
+"""Arithmetic of the ``sqp_daqp`` RTI step around the DAQP solve (``nmpc_controller.daqp_rti``):
+C (``nmpc_controller._rti_kernel``) or NumPy."""
 DISTANCE_EPS_M2 = 1.0e-9  # m^2, smooths |p - c| at p = c
 FUNCTION_INPUTS = ('x0', 'p', 'lbx', 'ubx', 'lbg', 'ubg', 'lam_x0', 'lam_g0')
 """Inputs of ``NmpcProblem.function`` (an nlpsol's; the RTI step has exactly these)."""
@@ -108,6 +111,9 @@ class NmpcConfig:
     solver: str = setting('sqp_daqp', choices=SOLVERS)
     """One of SOLVERS: 'sqp_daqp' (default, fastest here: condensed QP, DAQP hot start),
     'sqp_qpoases' (the same QP by qpOASES through CasADi), 'sqp_hpipm', 'ipopt', 'fatrop'."""
+    rti_kernel: str = setting('compiled', choices=RTI_KERNELS)
+    """'sqp_daqp' with RTI: the arithmetic around the DAQP solve in C ('compiled', default) or
+    in NumPy ('numpy', the previous path; equal to rounding, slower: make bench-nmpc)."""
     max_iter: int = setting(50, range=(1, 100000))
     """Iteration limit of the converged solvers (SQP, IPOPT or FATROP iterations; not RTI)."""
     tol: float = 1e-6
@@ -146,6 +152,8 @@ class NmpcConfig:
             raise ValueError(f'solver must be one of {SOLVERS}, got {self.solver!r}')
         if not isinstance(self.rti, bool):
             raise ValueError(f'rti must be a bool, got {self.rti!r}')
+        if self.rti_kernel not in RTI_KERNELS:
+            raise ValueError(f'rti_kernel must be one of {RTI_KERNELS}, got {self.rti_kernel!r}')
         if self.hpipm_mode not in HPIPM_MODES:
             raise ValueError(f'hpipm_mode must be one of {HPIPM_MODES}, got {self.hpipm_mode!r}')
         if not isinstance(self.model, str):
@@ -262,6 +270,14 @@ class NmpcProblem:
                 self.condensed = self._condensed_qp(x_all, param, cost)
             else:
                 self.function = self._solver_function(x_all, param, cost, g_all)
+
+    @property
+    def prediction_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(Phi, Gamma)`` of ``predict``: ``vec(x_0..x_N) = Phi x0 + Gamma vec(u_plan)``,
+        shapes ((N + 1) nx, nx) and ((N + 1) nx, N dim); read-only views."""
+        phi, gamma = self._phi.view(), self._gamma.view()
+        phi.flags.writeable = gamma.flags.writeable = False
+        return phi, gamma
 
     def predict(self, x0: np.ndarray, u_plan: np.ndarray) -> np.ndarray:
         """States [p, v] for k = 0..N under ``u_plan`` (exact: the model is linear)."""

@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from debris_core.checks import all_finite, check_obstacles
+from nmpc_controller import _rti_kernel
 from nmpc_controller.daqp_rti import DaqpRti
 from nmpc_controller.ocp import NmpcConfig, NmpcProblem, quiet_stdout
 
@@ -80,7 +81,8 @@ class NmpcSolver:
         self._daqp: DaqpRti | None = None
         self._io: dict[str, np.ndarray] = {}
         if problem.condensed is not None:
-            self._daqp = DaqpRti(problem.condensed, lay.n_obs, self.config.a_max)
+            self._daqp = DaqpRti(problem.condensed, lay.n_obs, self.config.a_max,
+                                 self.config.rti_kernel)
             self._io['x'] = np.zeros(lay.n_var)  # the last good solution
             self._io['x0'] = np.zeros(lay.n_var)  # the guess: the last one shifted
         else:
@@ -90,6 +92,7 @@ class NmpcSolver:
         stages = lay.stage_view(self._io['x'])  # views of the solution: commands, slacks
         self._sol_u = stages[:, lay.u_col:lay.u_col + lay.dim]
         self._sol_slack = stages[:, lay.u_col + lay.dim]
+        self._prediction = problem.prediction_matrices  # (Phi, Gamma) of predict
         self.reset()
 
     def _bind(self, function) -> None:
@@ -140,13 +143,16 @@ class NmpcSolver:
             self._call()
             ok, status, iterations = self._read_status()
         self._warm = ok
-        if ok:
+        if ok and self._daqp is not None and self._daqp.compiled:
+            u_plan, x_plan, max_slack = self._take_plan_compiled(x0)
+            fallback = FALLBACK_NONE
+        elif ok:
             u_plan, max_slack = self._take_plan()
+            x_plan = self.problem.predict(x0, u_plan)
             fallback = FALLBACK_NONE
         else:
             u_plan, fallback = self._fallback(x0)
-        x_plan = self.problem.predict(x0, u_plan)
-        if not ok:
+            x_plan = self.problem.predict(x0, u_plan)
             max_slack = _violation(x_plan[1:, :self.dim], self._slot_c, self._slot_r)
         return NmpcResult(
             u=u_plan[0].copy(), u_plan=u_plan, x_plan=x_plan, success=ok, status=status,
@@ -170,7 +176,9 @@ class NmpcSolver:
         ref_pos = _checked('ref_pos', ref_pos, (n, d))
         ref_vel = _checked('ref_vel', ref_vel, (n, d))
         centers, radii = check_obstacles(centers, radii, d, allow_zero_radius=True)
-        return x0, u_prev, ref_pos, ref_vel, centers, radii
+        # C order: the compiled kernel reads them (no copy when they are already)
+        return (x0, u_prev, ref_pos, ref_vel, np.ascontiguousarray(centers),
+                np.ascontiguousarray(radii))
 
     def _warm_start(self, x0: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         """Initial guess and multipliers: the last good solution shifted by one period.
@@ -250,6 +258,11 @@ class NmpcSolver:
         """The OCP's obstacle slots: the ``chosen`` spheres (at most K) with inflated radii,
         the unused slots dummies of radius 0 far away from the chaser."""
         obs_c, obs_r, k = self._slot_c, self._slot_r, chosen.shape[0]
+        if self._daqp is not None and self._daqp.compiled:
+            _rti_kernel.fill_slots(obs_r.shape[0], self.dim, centers.shape[0], centers, radii,
+                                   chosen, self.config.keepout_margin, DUMMY_OFFSET_M, x0,
+                                   obs_c, obs_r)
+            return
         np.take(centers, chosen, axis=0, out=obs_c[:k])
         np.take(radii, chosen, out=obs_r[:k])
         obs_r[:k] += self.config.keepout_margin
@@ -291,6 +304,18 @@ class NmpcSolver:
         self._plan_prev = u_plan
         self._plan_age = 0
         return u_plan, max_slack
+
+    def _take_plan_compiled(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """``_take_plan`` and ``predict`` in one compiled call: ``(u_plan, x_plan, slack)``."""
+        lay, cfg = self._layout, self.config
+        u_plan = np.empty((lay.horizon, lay.dim))
+        x_plan = np.empty((lay.horizon + 1, lay.nx))
+        phi, gamma = self._prediction
+        max_slack = _rti_kernel.plan(lay.horizon, lay.dim, lay.x_stride, lay.u_col, cfg.a_max,
+                                     lay.nx, self._io['x'], phi, gamma, x0, u_plan, x_plan)
+        self._plan_prev = u_plan
+        self._plan_age = 0
+        return u_plan, x_plan, max_slack
 
     def _fallback(self, x0: np.ndarray) -> tuple[np.ndarray, str]:
         """Commands of the shifted previous plan while one is left, else brake in the box."""
@@ -342,7 +367,7 @@ def _violation(pos: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float
 
 
 def _checked(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    arr = np.asarray(value, dtype=float, order='C')  # C order: the compiled kernel reads it
     if arr.shape != shape:
         raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
     if not all_finite(arr):
