@@ -369,15 +369,20 @@ def test_default_mission_flies_against_the_standin_without_simulator(tmp_path):
     gaps = np.diff(odom_t)
     i = int(np.argmax(gaps))
     assert gaps[i] == pytest.approx(DROPOUT_S, abs=0.2)
-    # it starts DROPOUT_START_S after the first command the stand-in took (logged), which
-    # is at most a few odometry periods plus the first match after the first one sent
-    logged = re.search(r'odometry dropout starts at t = ([0-9.]+) s',
-                       (tmp_path / 'fc_standin.log').read_text())
-    assert logged, 'the stand-in did not log its dropout'
+    # it starts DROPOUT_START_S after the first command the stand-in took (both logged), at
+    # an odometry tick; that command is not before the first one published (the stand-in's
+    # subscription may match the NMPC's publisher later than the recorder's did: seen under
+    # load, 4 s later)
+    standin_log = (tmp_path / 'fc_standin.log').read_text()
+    logged = re.search(r'odometry dropout starts at t = ([0-9.]+) s', standin_log)
+    taken = re.search(r'first command at t = ([0-9.]+) s', standin_log)
+    assert logged and taken, 'the stand-in did not log its first command and its dropout'
     assert odom_t[i] == pytest.approx(float(logged.group(1)), abs=0.1)
+    dropout_t, first_taken_t = float(logged.group(1)), float(taken.group(1))
+    # (at the first odometry tick from then on: 0.05 s later unless the host is starved)
+    assert first_taken_t + DROPOUT_START_S <= dropout_t < first_taken_t + DROPOUT_START_S + 3.0
     first_cmd_t = stamps(messages(bag, FC_CMD))[0]
-    assert first_cmd_t + DROPOUT_START_S <= float(logged.group(1)) + 0.1
-    assert float(logged.group(1)) < first_cmd_t + DROPOUT_START_S + 3.0
+    assert first_cmd_t <= first_taken_t + 0.1
     gap_start, gap_end = odom_t[i], odom_t[i + 1]
     # During it the NMPC holds (brake/zero thrust, reported 'odom_stale'); afterwards it
     # tracks again from fresh odometry.

@@ -241,6 +241,7 @@ class FcStandinNode(Node):
         self.counts['commands'] += 1
         if self.first_cmd_t is None:
             self.first_cmd_t = t
+            self.get_logger().info(f'first command at t = {t:.3f} s')
 
     def _on_clock_tick(self) -> None:
         t = self.now_s()

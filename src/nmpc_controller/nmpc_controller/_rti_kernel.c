@@ -1,8 +1,8 @@
 /*
  * The per-period arithmetic of the DAQP real-time iteration (nmpc_controller.daqp_rti), compiled.
  *
- * Three functions on float64 buffers (NumPy arrays, C-contiguous), the same arithmetic as the
- * NumPy path of daqp_rti in the same order per entry (results equal to rounding):
+ * Four functions on float64 buffers (NumPy arrays, C-contiguous), the same arithmetic as the
+ * NumPy path of daqp_rti and the solver (results equal to rounding):
  *
  *   guess_positions(n, dim, n_var, x0, guess, pos_state, pos_control, pos, offset)
  *       offset[k] = G_k w0 and pos[k] = Phi_k x0 + G_k w0, k = 0..N-1 (m, map frame)
@@ -317,7 +317,8 @@ static PyMethodDef methods[] = {
      "guess_positions(n, dim, n_var, x0, guess, pos_state, pos_control, pos, offset)\n\n"
      "offset = G w0 and pos = Phi x0 + G w0 per stage, written into pos and offset (N, dim)."},
     {"keepout_rows", keepout_rows, METH_VARARGS,
-     "keepout_rows(n, dim, n_obs, n_var, pos, offset, centers, radii, rows_y, eps, rows, lower)\n\n"
+     "keepout_rows(n, dim, n_obs, n_var, pos, offset, centers, radii, rows_y, eps, rows,\n"
+     "             lower)\n\n"
      "The linearised keep-out rows (N, K, n_var) of the least-distance problem and their lower\n"
      "bounds (N, K), written into rows and lower."},
     {"fill_slots", fill_slots, METH_VARARGS,
