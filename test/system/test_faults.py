@@ -70,6 +70,12 @@ class Watcher:
         self.tours = 0  # /debris/targets messages (one per queue process)
         self.node.create_subscription(PoseArray, topics.TARGETS_TOPIC, self._on_tour,
                                       contract.LATCHED_QOS)
+        self.recorded: dict[str, str] = {}  # /recorder/status: newest publish time per topic
+        self.node.create_subscription(DiagnosticArray, topics.RECORDER_STATUS_TOPIC,
+                                      self._on_recorder_status, contract.LATCHED_QOS)
+
+    def _on_recorder_status(self, msg: DiagnosticArray) -> None:
+        self.recorded = convert.diagnostic_values(msg, topics.RECORDER_STATUS_NAME) or {}
 
     def _on_tour(self, _msg: PoseArray) -> None:
         self.tours += 1
@@ -148,6 +154,7 @@ def kill_when_first_target_visited(node: str, killed: dict, then=None, freeze: s
             pid_file = run_dir / 'logs' / f'{node}.pid'
             killed['pid'] = read_pid(pid_file)
             killed['status'] = dict(watcher.status)
+            killed['recorded'] = dict(watcher.recorded)
             os.kill(killed['pid'], signal.SIGKILL)
             killed['new_pid'] = wait_for(
                 lambda: read_pid(pid_file) not in (None, killed['pid']) and read_pid(pid_file),
@@ -227,9 +234,20 @@ def test_killed_planner_resumes_at_its_leg_and_the_mission_completes(tmp_path, r
 def test_killed_queue_latches_the_same_world_again_and_the_mission_completes(
         tmp_path, ros_domain):
     killed = {}
+
+    def both_heard_the_restarted_queue(watcher: Watcher) -> bool:
+        # the test and the recorder (its status: the newest /debris/targets it wrote is a
+        # later one than when the queue was killed) match the new writer each on its own;
+        # until both did, the simulator stays frozen (seen: the mission ended before the
+        # recorder had the new latch, the test had it)
+        first = killed['recorded'].get(topics.TARGETS_TOPIC)
+        return (watcher.tours >= 2 and first is not None
+                and int(watcher.recorded.get(topics.TARGETS_TOPIC, first)) > int(first))
+
     code, run_dir, output = fly(tmp_path, ros_domain,
                                 kill_when_first_target_visited(
-                                    'debris_queue', killed, then=lambda w: w.tours >= 2,
+                                    'debris_queue', killed,
+                                    then=both_heard_the_restarted_queue,
                                     freeze='chaser_sim'),
                                 '--respawn', 'debris_queue')
     assert_completed(code, run_dir, output)
