@@ -48,8 +48,7 @@ DAQP_STATUS = {flag: f'RTI step: DAQP {text}' for flag, text in (  # exit flag -
 class DaqpRti:
     """The DAQP solve of one RTI step of a ``CondensedQp`` with ``n_obs`` keep-out slots."""
 
-    def __init__(self, qp: CondensedQp, n_obs: int, a_max: float,
-                 kernel: str = RTI_KERNELS[0]) -> None:
+    def __init__(self, qp: CondensedQp, n_obs: int, a_max: float, kernel: str) -> None:
         if kernel not in RTI_KERNELS:
             raise ValueError(f'kernel must be one of {RTI_KERNELS}, got {kernel!r}')
         n_steps, dim, n_var = qp.pos_control.shape
@@ -66,21 +65,23 @@ class DaqpRti:
         self._f_param = np.linalg.solve(r_upper.T, qp.grad_param)  # R^-T Q, (n_var, p_ref)
         self._f_const = np.linalg.solve(r_upper.T, qp.grad_const)  # R^-T c
         self._pos_state = np.ascontiguousarray(qp.pos_state.reshape(n_steps * dim, -1))
-        self._pos_control = np.ascontiguousarray(qp.pos_control)  # G, (N, dim, n_var)
-        self._pos = np.zeros((n_steps, dim))  # the guess's positions (compiled), m
-        self._offset_pos = np.zeros((n_steps, dim))  # G w0 (compiled), m
-        # G padded with a zero row per stage, (N (dim + 1), n_var): G w0 lands in _offset
-        self._pos_w = np.concatenate([qp.pos_control, np.zeros((n_steps, 1, n_var))],
-                                     axis=1).reshape(n_steps * (dim + 1), n_var)
-        # [G R^-1; (R^-1)_sigma] per stage, (N, dim + 1, n_var): one batched product with
-        # [n_kj, 1] gives the keep-out rows n' G R^-1 + (R^-1)_sigma
+        # [G R^-1; (R^-1)_sigma] per stage, (N, dim + 1, n_var): with [n_kj, 1] it gives the
+        # keep-out rows n' G R^-1 + (R^-1)_sigma
         self._rows_y = np.concatenate([qp.pos_control @ r_inv, r_inv[qp.slack_cols][:, None]],
                                       axis=1)
-        self._diff = np.zeros((n_steps, n_obs, dim))  # guess minus centre, m
-        self._dist = np.zeros((n_steps, n_obs))  # m
-        self._normal = np.ones((n_steps, n_obs, dim + 1))  # [n_kj, 1]
-        # [G w0; 0] per stage: the guess's positions due to w (m), padded for [n_kj, 1]
-        self._offset = np.zeros((n_steps, dim + 1, 1))
+        if self.compiled:
+            self._pos_control = np.ascontiguousarray(qp.pos_control)  # G, (N, dim, n_var)
+            self._pos = np.zeros((n_steps, dim))  # the guess's positions, m
+            self._offset_pos = np.zeros((n_steps, dim))  # G w0, m
+        else:
+            # G padded with a zero row per stage, (N (dim + 1), n_var): G w0 lands in _offset
+            self._pos_w = np.concatenate([qp.pos_control, np.zeros((n_steps, 1, n_var))],
+                                         axis=1).reshape(n_steps * (dim + 1), n_var)
+            self._diff = np.zeros((n_steps, n_obs, dim))  # guess minus centre, m
+            self._dist = np.zeros((n_steps, n_obs))  # m
+            self._normal = np.ones((n_steps, n_obs, dim + 1))  # [n_kj, 1]
+            # [G w0; 0] per stage: the guess's positions due to w (m), padded for [n_kj, 1]
+            self._offset = np.zeros((n_steps, dim + 1, 1))
         self._f = np.zeros(n_var)
         n_rows = n_var + n_steps * n_obs
         self._m = np.zeros((n_rows, n_var))  # constraint rows in y: box, then keep-out

@@ -261,6 +261,7 @@ class NmpcProblem:
                                  config.solver in STRUCTURED_SOLVERS)
         self.rti = config.rti and config.solver in SQP_SOLVERS  # function = one SQP step
         self._phi, self._gamma = self._prediction_matrices()
+        self._phi.flags.writeable = self._gamma.flags.writeable = False
         with quiet_stdout():  # qpOASES prints its licence banner on creation
             x_all, param, cost, g_all = self._transcribe()
             self.nlp = {'x': x_all, 'p': param, 'f': cost, 'g': g_all}
@@ -274,10 +275,8 @@ class NmpcProblem:
     @property
     def prediction_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """``(Phi, Gamma)`` of ``predict``: ``vec(x_0..x_N) = Phi x0 + Gamma vec(u_plan)``,
-        shapes ((N + 1) nx, nx) and ((N + 1) nx, N dim); read-only views."""
-        phi, gamma = self._phi.view(), self._gamma.view()
-        phi.flags.writeable = gamma.flags.writeable = False
-        return phi, gamma
+        shapes ((N + 1) nx, nx) and ((N + 1) nx, N dim); read-only."""
+        return self._phi, self._gamma
 
     def predict(self, x0: np.ndarray, u_plan: np.ndarray) -> np.ndarray:
         """States [p, v] for k = 0..N under ``u_plan`` (exact: the model is linear)."""

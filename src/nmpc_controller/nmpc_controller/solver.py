@@ -92,7 +92,8 @@ class NmpcSolver:
         stages = lay.stage_view(self._io['x'])  # views of the solution: commands, slacks
         self._sol_u = stages[:, lay.u_col:lay.u_col + lay.dim]
         self._sol_slack = stages[:, lay.u_col + lay.dim]
-        self._prediction = problem.prediction_matrices  # (Phi, Gamma) of predict
+        # the compiled arithmetic (sqp_daqp, RTI, rti_kernel compiled), else None: NumPy
+        self._kernel = _rti_kernel if self._daqp is not None and self._daqp.compiled else None
         self.reset()
 
     def _bind(self, function) -> None:
@@ -143,12 +144,8 @@ class NmpcSolver:
             self._call()
             ok, status, iterations = self._read_status()
         self._warm = ok
-        if ok and self._daqp is not None and self._daqp.compiled:
-            u_plan, x_plan, max_slack = self._take_plan_compiled(x0)
-            fallback = FALLBACK_NONE
-        elif ok:
-            u_plan, max_slack = self._take_plan()
-            x_plan = self.problem.predict(x0, u_plan)
+        if ok:
+            u_plan, x_plan, max_slack = self._take_plan(x0)
             fallback = FALLBACK_NONE
         else:
             u_plan, fallback = self._fallback(x0)
@@ -258,10 +255,10 @@ class NmpcSolver:
         """The OCP's obstacle slots: the ``chosen`` spheres (at most K) with inflated radii,
         the unused slots dummies of radius 0 far away from the chaser."""
         obs_c, obs_r, k = self._slot_c, self._slot_r, chosen.shape[0]
-        if self._daqp is not None and self._daqp.compiled:
-            _rti_kernel.fill_slots(obs_r.shape[0], self.dim, centers.shape[0], centers, radii,
-                                   chosen, self.config.keepout_margin, DUMMY_OFFSET_M, x0,
-                                   obs_c, obs_r)
+        if self._kernel is not None:
+            self._kernel.fill_slots(obs_r.shape[0], self.dim, centers.shape[0], centers, radii,
+                                    chosen, self.config.keepout_margin, DUMMY_OFFSET_M, x0,
+                                    obs_c, obs_r)
             return
         np.take(centers, chosen, axis=0, out=obs_c[:k])
         np.take(radii, chosen, out=obs_r[:k])
@@ -296,23 +293,21 @@ class NmpcSolver:
             ok, status = False, f'{status} (non-finite solution)'
         return ok, status, iterations
 
-    def _take_plan(self) -> tuple[np.ndarray, float]:
-        """The solved commands clipped to the box (kept for the fallback) and the max slack."""
-        a_max = self.config.a_max
-        u_plan = np.minimum(np.maximum(self._sol_u, -a_max), a_max)
-        max_slack = max(float(self._sol_slack.max()), 0.0)
-        self._plan_prev = u_plan
-        self._plan_age = 0
-        return u_plan, max_slack
-
-    def _take_plan_compiled(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        """``_take_plan`` and ``predict`` in one compiled call: ``(u_plan, x_plan, slack)``."""
-        lay, cfg = self._layout, self.config
-        u_plan = np.empty((lay.horizon, lay.dim))
-        x_plan = np.empty((lay.horizon + 1, lay.nx))
-        phi, gamma = self._prediction
-        max_slack = _rti_kernel.plan(lay.horizon, lay.dim, lay.x_stride, lay.u_col, cfg.a_max,
-                                     lay.nx, self._io['x'], phi, gamma, x0, u_plan, x_plan)
+    def _take_plan(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """The solved commands clipped to the box (kept for the fallback), the states they
+        give and the max slack: ``(u_plan, x_plan, slack)`` (compiled: in one C call)."""
+        lay, a_max = self._layout, self.config.a_max
+        if self._kernel is not None:
+            u_plan = np.empty((lay.horizon, lay.dim))
+            x_plan = np.empty((lay.horizon + 1, lay.nx))
+            phi, gamma = self.problem.prediction_matrices
+            max_slack = self._kernel.plan(lay.horizon, lay.dim, lay.x_stride, lay.u_col, a_max,
+                                          lay.nx, self._io['x'], phi, gamma, x0, u_plan,
+                                          x_plan)
+        else:
+            u_plan = np.minimum(np.maximum(self._sol_u, -a_max), a_max)
+            x_plan = self.problem.predict(x0, u_plan)
+            max_slack = max(float(self._sol_slack.max()), 0.0)
         self._plan_prev = u_plan
         self._plan_age = 0
         return u_plan, x_plan, max_slack
